@@ -186,6 +186,9 @@ class Tracer:
         self.ray = ray_problem(model)
         self.chord = chord_problem(model)
         self.nearest = nearest_problem(model)
+        # Announced before the sample search, so that LFOPC's first compiled
+        # kernel is usually built by the time the first ray is solved.
+        self.solver.prepare((self.chord, self.ray) if method == "chord" else (self.ray,))
         self.names = model.constraint_names
         self.n_sub = 0
         self.n_fail = 0

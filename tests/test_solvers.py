@@ -159,6 +159,36 @@ def test_compiled_kernel_is_cached_on_disk(monkeypatch, tmp_path, nlp_suite):
     assert np.max(np.abs(r2.x - r.x)) <= 1e-12
 
 
+def test_prepare_builds_at_O0_first_then_O1(monkeypatch, tmp_path, nlp_suite):
+    """prepare() starts the quick -O0 build at once; once it is loaded, the -O1
+    build for later runs follows, and both give the same solution."""
+    if not _can_compile():
+        pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    case = nlp_suite["hs71"]
+    s = get_solver("lfopc")
+    s.prepare([case.problem])
+    k = s._entry(case.problem)
+    assert isinstance(k.pending, lfopc_mod._Build) and k.pending.flags == ("-O0",)
+    assert k.pending.poll(wait=True)
+    r0 = s.solve(case.problem, case.x0)
+    assert r0.success and r0.info["regime"] == "compiled"
+    assert isinstance(k.pending, lfopc_mod._Build) and k.pending.flags == ("-O1",)
+    assert k.pending.poll(wait=True)
+    r1 = s.solve(case.problem, case.x0)
+    assert r1.success and k.pending is None
+    assert len(list(tmp_path.glob("lfopc_*.so"))) == 2
+    assert np.max(np.abs(r1.x - r0.x)) <= 1e-12
+    # A new process prefers the -O1 library and builds nothing.
+    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    s2 = get_solver("lfopc")
+    s2.prepare([case.problem])
+    k2 = s2._entry(case.problem)
+    assert k2.regime == "compiled" and k2.pending is None
+    assert lfopc_mod._find(k2)[1] == ("-O1",)
+
+
 def test_delta_option_per_solver_call_and_problem(nlp_suite):
     case = nlp_suite["hs7"]
     s = get_solver("lfopc", delta=0.2)

@@ -110,6 +110,13 @@ class Solver(ABC):
     def _solve(self, problem: Problem, x0: np.ndarray, p: np.ndarray) -> RawResult:
         """Solve one instance; may raise, the base turns that into a failed result."""
 
+    def prepare(self, problems) -> None:
+        """Hint that ``problems`` will be solved many times.
+
+        A backend may build what it needs for them now (LFOPC starts its
+        compilation in the background); the default does nothing.
+        """
+
     def solve(self, problem: Problem, x0, p=None) -> SolveResult:
         """Solve ``problem`` from ``x0`` with parameters ``p``.
 

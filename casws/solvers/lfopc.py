@@ -39,6 +39,10 @@ set and objective scale live in the state, so one function runs phases 0,
   the child generates the C code and runs the compiler at idle priority, so
   that the run is not slowed by it) and also moves the library into the
   cache, so that a run which ends first still leaves it for the next run.
+  That first build is at ``-O0`` (~3x faster to compile, so that it is
+  usually ready within the run that started it, especially when the tracer
+  announces its problems with :meth:`LfopcSolver.prepare` before its sample
+  search); once it is loaded, an ``-O1`` build follows for later runs.
   The SX step is built once per layout (n, npar, mg) around a symbolic call
   of the penalty (:func:`_step_parts`); the compiled code also gets common
   subexpression elimination (``ca.cse``, the same values).
@@ -777,6 +781,12 @@ except OSError:  # pragma: no cover - no source (frozen install)
 _LIB_CACHE: dict = {}            # key -> Path of a compiled library, or a pending _Build
 _LIB_LOCK = threading.Lock()
 _FLAGS = ("-O1",)                # -O2 runs ~10% faster but compiles ~1.7x longer
+#: The first build of a structure on a machine: gcc -O0 needs ~0.35 s of CPU
+#: against ~0.9 s at -O1 for the chord kernel, so that it is ready while the
+#: run that started it is still tracing; its code is ~1.6x slower than -O1's
+#: (still ~2.5x faster per sub-problem than IPOPT).  Once it is loaded, the
+#: -O1 build starts in the background for later runs.
+_FLAGS_FIRST = ("-O0",)
 
 
 _compiler = compiler
@@ -790,8 +800,8 @@ class _Build:
     which ends first still leaves the library for the next one.
     """
 
-    def __init__(self, key, lib: Path, log: Path, proc):
-        self.key, self.lib, self.log, self.proc = key, lib, log, proc
+    def __init__(self, key, lib: Path, log: Path, proc, flags=_FLAGS):
+        self.key, self.lib, self.log, self.proc, self.flags = key, lib, log, proc, tuple(flags)
         self.error = ""
 
     def poll(self, wait=False):
@@ -843,6 +853,16 @@ def _lookup(kernel: _Kernel, flags=_FLAGS):
     return None
 
 
+def _find(kernel: _Kernel):
+    """``(library, flags)`` of the best cached build (``-O1``, else ``-O0``), or a running
+    build, or ``(None, None)``."""
+    for flags in (_FLAGS, _FLAGS_FIRST):
+        r = _lookup(kernel, flags)
+        if r is not None or kernel.compile_error:
+            return r, flags
+    return None, None
+
+
 def _start_compile(kernel: _Kernel, flags=_FLAGS, idle=True):
     """C-generate the kernel's functions and start compiling them.
 
@@ -864,7 +884,7 @@ def _start_compile(kernel: _Kernel, flags=_FLAGS, idle=True):
         except Exception as exc:  # compilation is an optimisation: fall back, never fail
             kernel.compile_error = f"{type(exc).__name__}: {exc}"
             return None
-        build = _Build(key, lib, log, proc)
+        build = _Build(key, lib, log, proc, flags)
         _LIB_CACHE[key] = build
         return build
 
@@ -980,44 +1000,77 @@ class LfopcSolver(Solver):
         A library in the cache (memory or disk) is loaded at once.  Otherwise,
         in regime "auto" with ``background_compile``, the problem runs in the
         CasADi VM, and compilation starts in the background once the problem
-        has been solved ``COMPILE_AFTER`` times (a structure solved only a
-        few times, such as a bifurcation least squares, is not worth a
-        compiler run); the compiled functions are swapped in when ready.
-        Regime "compiled" (or ``background_compile=False``) compiles at once
-        and waits.
+        has been solved ``COMPILE_AFTER`` times, or at once after
+        :meth:`prepare` (a structure solved only a few times, such as a
+        bifurcation least squares, is not worth a compiler run); the compiled
+        functions are swapped in when ready.  That first build is at
+        ``-O0`` (:data:`_FLAGS_FIRST`), so that it is ready within the run;
+        the ``-O1`` build for later runs follows it.  Regime "compiled" (or
+        ``background_compile=False``) compiles at ``-O1`` at once and waits.
         """
+        k = self._entry(problem)
+        k.solves += 1
+        self._advance(k)
+        return k
+
+    def prepare(self, problems) -> None:
+        """Say that ``problems`` will be solved many times (a trace's ray and chord problems).
+
+        In regime "auto" their compilation starts now, in the background,
+        instead of after ``COMPILE_AFTER`` solves: the first build (at
+        ``-O0``, :data:`_FLAGS_FIRST`) then runs while the caller does other
+        work (the tracer's sample search) and is usually ready by the first
+        solve.  Costs a fork per structure; does nothing when the library is
+        cached.
+        """
+        for problem in problems:
+            k = self._entry(problem)
+            k.prepared = True
+            self._advance(k)
+
+    def _entry(self, problem: Problem) -> _Kernel:
         entry = self._kernels.get(id(problem))
         if entry is not None and entry[0]() is problem:
-            k = entry[1]
-        else:
-            k = _Kernel(problem)
-            k.pending, k.solves = None, 0
-            if self.regime in ("auto", "compiled"):
-                r = _lookup(k)
-                if r is None and not k.compile_error and (self.regime == "compiled" or not self.background_compile):
-                    r = _compile_kernel(k)
-                if isinstance(r, _Build):
-                    k.pending = r
-                elif r is not None:
-                    self._load(k, r)
-            self._kernels[id(problem)] = (weakref.ref(problem), k)
-        k.solves += 1
-        if (k.pending is None and k.regime != "compiled" and not k.compile_error and self.regime == "auto"
-                and self.background_compile and k.solves >= self.COMPILE_AFTER):
-            r = _start_compile(k)
-            if isinstance(r, _Build):
-                k.pending = r
-            elif r is not None:
-                self._load(k, r)
-        if k.pending is not None:
-            r = k.pending.poll()
-            if r is False:
-                k.compile_error = k.pending.error or "compilation failed"
-                k.pending = None
-            elif r is not None:
-                k.pending = None
-                self._load(k, r)
+            return entry[1]
+        k = _Kernel(problem)
+        k.pending, k.solves, k.prepared = None, 0, False
+        if self.regime in ("auto", "compiled"):
+            r, flags = _find(k)
+            if r is None and not k.compile_error and (self.regime == "compiled" or not self.background_compile):
+                r, flags = _compile_kernel(k), _FLAGS
+            self._take(k, r, flags)
+        self._kernels[id(problem)] = (weakref.ref(problem), k)
         return k
+
+    def _advance(self, k: _Kernel) -> None:
+        """Start the background build when due; swap in a finished one."""
+        if (k.pending is None and k.regime != "compiled" and not k.compile_error and self.regime == "auto"
+                and self.background_compile and (k.prepared or k.solves >= self.COMPILE_AFTER)):
+            self._take(k, _start_compile(k, _FLAGS_FIRST), _FLAGS_FIRST)
+        if k.pending is not None:
+            b = k.pending
+            r = b.poll()
+            if r is False:
+                k.pending = None
+                if k.regime != "compiled":     # a failed -O1 rebuild keeps the -O0 code
+                    k.compile_error = b.error or "compilation failed"
+            elif r is not None:
+                k.pending = None
+                self._take(k, r, b.flags)
+
+    def _take(self, k: _Kernel, r, flags) -> None:
+        """Use a lookup's or build's outcome: a running build becomes pending, a library is loaded.
+
+        A first (``-O0``) library also starts the ``-O1`` build, at idle
+        priority, for later runs (swapped in here too if it finishes in time).
+        """
+        if isinstance(r, _Build):
+            k.pending = r
+        elif r is not None:
+            self._load(k, r)
+            if (k.regime == "compiled" and tuple(flags) == _FLAGS_FIRST and self.regime == "auto"
+                    and self.background_compile):
+                self._take(k, _start_compile(k, _FLAGS), _FLAGS)
 
     @staticmethod
     def _load(k, lib):
