@@ -8,8 +8,12 @@ the working point at the centroid, chord method, P-I points marked i), 5-2
 method) and 5-8 (M2 and M4 at C, chord method).  Where casws finds more than
 the thesis shows (a further component, a void), the figure shows it.
 
-Figure 5-3 (the bifurcation paths of the +phi and -phi modifications drawn
-separately) is not reproduced: the tracer superposes the two passes.
+Figure 5-3 (the boundary traced by the ray method from u0 = (10, 25) with the
++phi and with the -phi modification (5.8), each pass drawn on its own over the
+maximal workspace) gets a second row with phi against the ray direction theta
+(as in Figure 5-4): casws's problem (i) reaches the farthest point of each ray
+over every orientation, so the two x-y paths coincide and the passes differ in
+the orientation they report, which the second row shows.
 
 Usage: ``python scripts/reproduce_thesis.py --out DIR [--solver lfopc|ipopt]``
 """
@@ -25,7 +29,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 import casws  # noqa: E402
+from casws.tracing import TraceOptions, Tracer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
@@ -49,6 +56,49 @@ def grid_figure(rows, method, solver, path, suptitle, size=3.0):
                 continue
             panel(axes[i][j], stem, method, solver, title=stem.replace("haug_", "") if "haug" in stem else None)
     fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"wrote {path}")
+
+
+def figure_5_3(solver, path):
+    """The +phi and -phi passes of the ray method on M3 at C (5 <= l_i <= 20), u0 = (10, 25)."""
+    model = casws.load_model(MODELS / "merlet_M3_C_fig5-2.yaml")
+    full = casws.trace_workspace(model, method="chord", solver=solver)
+    u0 = np.array([10.0, 25.0])           # the thesis's radiating point (5.3)
+    fig, axes = plt.subplots(2, 2, figsize=(8, 7.5))
+    passes = {}
+    for j, (sign, name) in enumerate(((1.0, "(a) +phi modification"), (-1.0, "(b) -phi modification"))):
+        tr = Tracer(model, "ray", solver, TraceOptions())
+        ok, w0 = tr.reachable(u0)
+        pts, closed = tr.trace_outer(u0, w0, sign)
+        passes[sign] = pts
+        U = np.array([p.u for p in pts])
+        ax = axes[0][j]
+        for lp in sorted(full.loops, key=lambda lp: lp.kind != "outer"):     # voids over the outer fill
+            P = np.array([[q.x, q.y] for q in lp.points])
+            ax.fill(P[:, 0], P[:, 1], color="0.88" if lp.kind == "outer" else "white", zorder=0)
+        ax.plot(*np.vstack([U, U[:1]]).T, "-", color="C0", lw=1)
+        red = np.array([tr.redundant(p.active) for p in pts])
+        ax.plot(U[red, 0], U[red, 1], ".", color="C3", ms=4, label="redundant (only the leg at P active)")
+        ax.plot(U[~red, 0], U[~red, 1], ".", color="C0", ms=4, label="not redundant")
+        ax.plot(*u0, "k+", ms=9)
+        ax.set_aspect("equal")
+        ax.set_title(f"{name}, {len(pts)} rays" + ("" if closed else " (not closed)"), fontsize=8)
+        ax.tick_params(labelsize=6)
+        th = np.degrees(np.arctan2(U[:, 1] - u0[1], U[:, 0] - u0[0]))
+        ph = np.array([float(p.w) for p in pts])
+        o = np.argsort(th)
+        axes[1][j].plot(th[o], ph[o], ".-", color="C0", ms=3, lw=0.8)
+        axes[1][j].set_xlabel("ray direction theta [deg]", fontsize=7)
+        axes[1][j].set_ylabel("phi [rad]", fontsize=7)
+        axes[1][j].tick_params(labelsize=6)
+    axes[0][0].legend(fontsize=6, loc="center")
+    du = max(float(np.linalg.norm(a.u - b.u)) for a, b in zip(passes[1.0], passes[-1.0]))
+    fig.suptitle("Figure 5-3: M3 at C, 5 <= l_i <= 20, ray method from (10, 25) with the +phi and -phi "
+                 f"modifications\n(grey: maximal workspace by the chord method, voids white; the x-y paths coincide to "
+                 f"{du:.1e}, the orientations differ)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -80,6 +130,7 @@ def main(argv=None) -> int:
                                                   "(chord method, P-I points i)", 4)
     grid_figure([["merlet_M3_C_fig5-2"]], "ray", s, out / "figure_5-2.png",
                 "Figure 5-2: M3, working point C, 5 <= l_i <= 20 (ray method)", 4)
+    figure_5_3(s, out / "figure_5-3.png")
     grid_figure([["merlet_M1_C", "merlet_M3_C"]], "ray", s, out / "figure_5-7.png",
                 "Figure 5-7: M1 and M3, working point C (ray method)", 4)
     grid_figure([["merlet_M2_C", "merlet_M4_C"]], "chord", s, out / "figure_5-8.png",
