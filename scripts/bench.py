@@ -10,7 +10,7 @@ the time the grid needs to reach the chord method's boundary accuracy
 chord method's time, measured in the same run.  Prints a table and writes
 JSON.
 
-Usage: ``python scripts/bench.py [--models haug_standard merlet_M3_centroid two_leg_L1 | all]
+Usage: ``python scripts/bench.py [--models all | STEM ...]
 [--grids 25 50 100 200 400] [--ref 800] [--out bench.json]``
 """
 
@@ -41,7 +41,7 @@ def accuracy(loops, ref_loops, area, ref_area, diam):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--models", nargs="*", default=["haug_standard", "merlet_M3_centroid", "two_leg_L1"])
+    ap.add_argument("--models", nargs="*", default=["all"], help="model stems, or all (the default)")
     ap.add_argument("--grids", nargs="*", type=int, default=[25, 50, 100, 200, 400])
     ap.add_argument("--ref", type=int, default=800)
     ap.add_argument("--out", default="bench.json")
@@ -96,6 +96,20 @@ def main(argv=None) -> int:
                   f"{ratios[r['method']]:.2f} (grid {tgrid:.3f} s at Hausdorff {h:.2e})")
         out["models"].append({"model": stem, "reference": {"n": args.ref, "area": ref.area}, "rows": rows,
                               "matched_accuracy_ratio": ratios})
+    # Summary: one line per model for the headline method (chord, LFOPC).
+    print(f"\n{'model':24s} {'chord/lfopc s':>13s} {'area err':>9s} {'Hausdorff':>10s} {'ratio':>6s}")
+    ratios = []
+    for m in out["models"]:
+        r = next(r for r in m["rows"] if r["method"] == "chord/lfopc")
+        q = m["matched_accuracy_ratio"].get("chord/lfopc", float("nan"))
+        ratios += [q] if q == q else []
+        print(f"{m['model']:24s} {r['seconds']:13.3f} {r['area_err']:9.2e} {r['hausdorff']:10.2e} {q:6.2f}"
+              + ("" if r["complete"] else "  (incomplete)"))
+    if ratios:
+        out["summary"] = {"chord_lfopc_ratio_median": float(np.median(ratios)), "ratio_min": min(ratios),
+                          "ratio_max": max(ratios), "models_with_ratio": len(ratios)}
+        print(f"matched-accuracy ratio grid / chord-lfopc over {len(ratios)} models: median "
+              f"{np.median(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}")
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {args.out}")
     return 0
