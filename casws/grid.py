@@ -31,10 +31,22 @@ evaluation decides whether any phi is feasible.  Roots that belong to the
 "wrong" branch (antiparallel instead of parallel) are harmless extra
 candidates.
 
+The other workspace classes (thesis 1.3) follow from the same candidates,
+taken in the class's window of phi (:func:`class_membership`): constant =
+the full evaluation at PHI; inclusive = some candidate feasible in [MIN, MAX]
+intersected with the orientation limits (2.3); total = every candidate
+feasible in [MIN, MAX] (the roots, the midpoints of all sub-intervals and the
+ends: each sub-interval keeps the signs of its midpoint), which fails at the
+ends when the range leaves the limits; dextrous = total over the whole
+circle.  A model without an orientation coordinate has one configuration
+per working point: every class is its maximal workspace.
+
 Functions
 ---------
 membership(model, X, Y)
     Vectorized exact membership of working points.
+class_membership(model, X, Y, workspace, phi, phi_range)
+    The same for the constant, inclusive, total and dextrous classes.
 phi_intervals(model, x, y)
     The feasible phi intervals at one working point.
 grid_workspace(model, n=200, bbox=None, refine=True)
@@ -49,7 +61,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TOL", "GridResult", "membership", "phi_intervals", "feasible_at", "feasible_phi", "margins",
+__all__ = ["TOL", "GridResult", "membership", "class_membership", "phi_intervals", "feasible_at", "feasible_phi", "margins",
            "default_bbox", "grid_workspace", "shoelace", "lens_area", "annuli_area"]
 
 #: Tolerance on the margins at candidate phi: length margins are relative to
@@ -164,8 +176,14 @@ def _roots(a, b, c):
     return np.mod(out + math.pi, _TWO_PI) - math.pi
 
 
-def _domain(model):
-    """(start, length, periodic) of the phi domain, restricted by orientation (2.3)."""
+def _domain(model, window=None):
+    """(start, length, periodic) of the phi domain: the orientation limits (2.3), or
+    ``window`` = (lo, hi) when given (hi - lo >= 2 pi: the whole circle)."""
+    if window is not None:
+        lo, hi = window
+        if hi - lo >= _TWO_PI:
+            return -math.pi, _TWO_PI, True
+        return lo, hi - lo, False
     if model.orientation is None:
         return -math.pi, _TWO_PI, True
     lo, hi = model.orientation
@@ -174,15 +192,15 @@ def _domain(model):
     return lo, hi - lo, False
 
 
-def _candidates(model, X, Y, tol=0.0):
+def _candidates(model, X, Y, tol=0.0, window=None):
     """Sorted roots and midpoints, shape (N, M): every phi that must be tested.
 
     With ``tol > 0`` the roots of every margin + tol = 0 are included, so that
-    the test "all margins >= -tol" is exact too.
+    the test "all margins >= -tol" is exact too.  ``window``: see :func:`_domain`.
     """
     a, b, c = _coefficients(model, X, Y, tol)
     roots = _roots(a, b, c)
-    start, length, _ = _domain(model)
+    start, length, _ = _domain(model, window)
     # Map into [start, start + length]; roots outside the orientation range are dropped.
     t = np.mod(roots - start, _TWO_PI)
     t = np.where(t <= length, t, np.nan)
@@ -269,17 +287,22 @@ def feasible_at(model, X, Y, PHI, tol=TOL):
     return ok
 
 
-def feasible_phi(model, X, Y, tol=TOL):
+def feasible_phi(model, X, Y, tol=TOL, window=None, worst=False):
     """One feasible phi per working point, NaN where there is none.
 
     The feasible candidate (root or midpoint, see :func:`membership`) with
-    the largest smallest margin (margins in their own units).  0.0 for every
-    member when the model has no orientation coordinate.
+    the largest smallest margin (margins in their own units); with ``worst``,
+    the candidate with the smallest one (the limiting orientation of the
+    total and dextrous classes), NaN where some candidate is infeasible.
+    0.0 for every member when the model has no orientation coordinate.
 
     Parameters
     ----------
     model : Manipulator
     X, Y : (N,) array_like
+    window : (lo, hi), optional
+        The phi window (:func:`_domain`); default the orientation limits.
+    worst : bool
 
     Returns
     -------
@@ -292,17 +315,21 @@ def feasible_phi(model, X, Y, tol=TOL):
     out = np.full(x.size, np.nan)
     for k in range(0, x.size, _CHUNK):
         xs, ys = x[k:k + _CHUNK, None], y[k:k + _CHUNK, None]
-        cand = _candidates(model, xs[:, 0], ys[:, 0])
+        cand = _candidates(model, xs[:, 0], ys[:, 0], window=window)
         ok = feasible_at(model, xs, ys, cand, tol)
-        worst = np.min(np.stack(margins(model, xs, ys, cand)), axis=0)
-        worst = np.where(ok, worst, -np.inf)
-        best = np.argmax(worst, axis=1)
-        phi = cand[np.arange(len(cand)), best]
-        out[k:k + _CHUNK] = np.where(ok.any(axis=1), phi, np.nan)
+        low = np.min(np.stack(margins(model, xs, ys, cand)), axis=0)
+        if worst:
+            pick = np.argmin(low, axis=1)
+            good = ok.all(axis=1)
+        else:
+            pick = np.argmax(np.where(ok, low, -np.inf), axis=1)
+            good = ok.any(axis=1)
+        phi = cand[np.arange(len(cand)), pick]
+        out[k:k + _CHUNK] = np.where(good, phi, np.nan)
     return out
 
 
-def membership(model, X, Y, tol=TOL):
+def membership(model, X, Y, tol=TOL, window=None, every=False):
     """Exact membership in the maximal workspace (2.7).
 
     Is there a phi (within the orientation range) with every constraint
@@ -316,6 +343,11 @@ def membership(model, X, Y, tol=TOL):
     X, Y : array_like of the same shape
     tol : float
         Slack on the margins, see :data:`TOL`.
+    window : (lo, hi), optional
+        Test the phi in this window instead of the orientation limits (2.3)
+        (which still apply through their margins).
+    every : bool
+        Ask whether *every* phi of the window is feasible instead of some.
 
     Returns
     -------
@@ -327,8 +359,9 @@ def membership(model, X, Y, tol=TOL):
     if not model.has_w:
         return feasible_at(model, x, y, 0.0, tol).reshape(shape)
     out = np.zeros(x.size, bool)
-    # A necessary condition, independent of phi: |l_i^min - |p_i|| <= |P - b_i| <= l_i^max + |p_i|
-    # (triangle inequality on (4.15)); only the points that pass it are examined.
+    # A necessary condition, independent of phi: l_i^min - |p_i| <= |P - b_i| <= l_i^max + |p_i|
+    # (triangle inequality on (4.15)), for some phi and so for every phi; only the points
+    # that pass it are examined.
     bxy, pxy, lo, hi = _legs(model)
     pn = np.hypot(pxy[:, 0], pxy[:, 1])
     qn = np.hypot(x[:, None] - bxy[None, :, 0], y[:, None] - bxy[None, :, 1])
@@ -338,13 +371,65 @@ def membership(model, X, Y, tol=TOL):
     for k in range(0, idx.size, _CHUNK):
         sel = idx[k:k + _CHUNK]
         xs, ys = x[sel], y[sel]
-        cand = _candidates(model, xs, ys, tol if tol > TOL else 0.0)
-        out[sel] = _any_feasible(model, xs, ys, cand, tol)
+        cand = _candidates(model, xs, ys, tol if tol > TOL else 0.0, window)
+        ok = _feasible_candidates(model, xs, ys, cand, tol)
+        out[sel] = ok.all(axis=1) if every else ok.any(axis=1)
     return out.reshape(shape)
 
 
-def _any_feasible(model, xs, ys, cand, tol):
-    """Per row of cand: is some candidate feasible?  The same test as
+def class_membership(model, X, Y, workspace="maximal", phi=None, phi_range=None, tol=TOL):
+    """Exact membership in a workspace class (module docstring).
+
+    Parameters
+    ----------
+    model : Manipulator
+    X, Y : array_like of the same shape
+    workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
+    phi : float, optional
+        PHI of the constant class (radians).
+    phi_range : (float, float), optional
+        [MIN, MAX] of the inclusive and total classes (radians).
+    tol : float
+
+    Returns
+    -------
+    ndarray of bool with the shape of X.
+    """
+    X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
+    if workspace == "maximal" or not model.has_w:
+        return membership(model, X, Y, tol)
+    if workspace == "constant":
+        return feasible_at(model, X, Y, float(phi), tol)
+    if workspace == "inclusive":
+        lo, hi = phi_range
+        if model.orientation is not None:
+            lo, hi = max(lo, model.orientation[0]), min(hi, model.orientation[1])
+        if lo > hi:
+            return np.zeros(X.shape, bool)
+        return membership(model, X, Y, tol, window=(lo, hi))
+    if workspace == "total":
+        return membership(model, X, Y, tol, window=tuple(phi_range), every=True)
+    if workspace == "dextrous":
+        return membership(model, X, Y, tol, window=(-math.pi, math.pi), every=True)
+    raise ValueError(f"unknown workspace class {workspace!r}")
+
+
+def _class_window(model, workspace, phi_range):
+    """(window, worst) of :func:`feasible_phi` for the phi recorded at a boundary point."""
+    if workspace == "inclusive":
+        lo, hi = phi_range
+        if model.orientation is not None:
+            lo, hi = max(lo, model.orientation[0]), min(hi, model.orientation[1])
+        return (lo, hi), False
+    if workspace == "total":
+        return tuple(phi_range), True
+    if workspace == "dextrous":
+        return (-math.pi, math.pi), True
+    return None, False
+
+
+def _feasible_candidates(model, xs, ys, cand, tol):
+    """Per candidate of cand (N, M): is it feasible?  The same test as
     :func:`feasible_at`, staged for speed: leg lengths (3.5) on every
     candidate, then the joint angles only on the candidates that passed."""
     c, s = np.cos(cand), np.sin(cand)
@@ -362,7 +447,9 @@ def _any_feasible(model, xs, ys, cand, tol):
         sub = feasible_at(model, xs[r], ys[r], phi, tol)
         ok = np.zeros(cand.shape, bool)
         ok[r[sub], k[sub]] = True
-    return ok.any(axis=1)
+    if model.orientation is not None:           # (2.3): candidates of a window may leave the limits
+        ok &= (cand >= model.orientation[0] - tol) & (cand <= model.orientation[1] + tol)
+    return ok
 
 
 def phi_intervals(model, x, y, tol=TOL):
@@ -468,6 +555,10 @@ class GridResult:
     inside : ndarray of bool, shape (len(ys), len(xs))
         Membership at the nodes (row j is ``ys[j]``).
     refined : bool
+    workspace : str
+        The class (:func:`class_membership`).
+    phi, phi_range
+        Its orientation data (radians), or None.
     """
 
     loops: list
@@ -481,10 +572,14 @@ class GridResult:
     ys: np.ndarray = field(repr=False)
     inside: np.ndarray = field(repr=False)
     refined: bool = True
+    workspace: str = "maximal"
+    phi: float | None = None
+    phi_range: tuple | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready summary (points as lists)."""
-        return {"method": "grid", "n": self.n, "bbox": list(self.bbox), "refined": self.refined,
+        return {"method": "grid", "workspace": self.workspace, "phi": self.phi,
+                "phi_range": None if self.phi_range is None else list(self.phi_range), "n": self.n, "bbox": list(self.bbox), "refined": self.refined,
                 "area": self.area, "n_components": self.n_components, "n_voids": self.n_voids,
                 "seconds": self.seconds,
                 "loops": [{"component": lp["component"], "kind": lp["kind"], "closed": lp["closed"],
@@ -496,7 +591,9 @@ class GridResult:
 
         Every boundary point gets a feasible phi (:func:`feasible_phi` at the
         inside end of its bisection, within ``h / 2**bisections`` of the
-        boundary), the leg lengths there and the constraints whose margin is
+        boundary; PHI for the constant class, the limiting (worst) phi of the
+        range for the total and dextrous ones), the leg lengths there and the
+        constraints whose margin is
         below ``active_tol`` (times the model's length scale for lengths):
         approximate active sets, for information.
 
@@ -515,15 +612,19 @@ class GridResult:
         units = model.constraint_units
         scale = _scale(model)
         loops = []
+        window, worst = _class_window(model, self.workspace, self.phi_range)
         for lp in self.loops:
             p = lp["points"]
-            phi = feasible_phi(model, p[:, 0], p[:, 1])
+            if self.workspace == "constant" and model.has_w:
+                phi = np.full(len(p), float(self.phi))
+            else:
+                phi = feasible_phi(model, p[:, 0], p[:, 1], window=window, worst=worst)
             # Boundary points are within tol of the boundary; where the exact test says
             # "just outside", take phi at the inside end (the last bisection point).
             inner = lp.get("inner", p)
             miss = np.isnan(phi)
             if miss.any():
-                phi[miss] = feasible_phi(model, inner[miss, 0], inner[miss, 1])
+                phi[miss] = feasible_phi(model, inner[miss, 0], inner[miss, 1], window=window, worst=worst)
             ph = np.where(np.isnan(phi), 0.0, phi)
             marg = np.stack(margins(model, p[:, 0], p[:, 1], ph))
             thr = np.array([active_tol * (scale if u == "length" else 1.0) for u in units])[:, None]
@@ -535,7 +636,9 @@ class GridResult:
                                  active=[names[i] for i in np.nonzero(act[:, k])[0]])
                    for k in range(len(p))]
             loops.append(Loop(component=lp["component"], kind=lp["kind"], closed=lp["closed"], points=pts))
-        return Workspace(model=model.name, method="grid", solver="none", loops=loops,
+        from .workspaces import orientation_record
+        return Workspace(model=model.name, method="grid", solver="none", loops=loops, workspace=self.workspace,
+                         orientation=orientation_record(self.workspace, self.phi, self.phi_range),
                          stats={"subproblems": 0, "failed": 0, "seconds": self.seconds,
                                 "grid": self.n, "bbox": list(self.bbox), "refined": self.refined},
                          base=dict(model.base),
@@ -630,8 +733,9 @@ def _march(inside, centre_inside):
     return loops
 
 
-def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL):
-    """The maximal workspace by the discretization method (1.3.1), refined.
+def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL, workspace="maximal", phi=None,
+                   phi_range=None):
+    """A workspace (the maximal one by default) by the discretization method (1.3.1), refined.
 
     Parameters
     ----------
@@ -650,12 +754,20 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL)
         :func:`membership`; otherwise crossings sit at edge midpoints.
     bisections : int
     tol : float
+    workspace, phi, phi_range
+        The class and its orientation data (radians), see :func:`class_membership`.
 
     Returns
     -------
     GridResult
     """
+    from .workspaces import check_spec        # argument checks only; nothing of the optimization path
+    workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
     t0 = time.perf_counter()
+
+    def member(px, py):
+        return class_membership(model, px, py, workspace, phi, phi_range, tol)
+
     if int(n) != n or n < 3:
         raise ValueError(f"n: must be an integer of at least 3, got {n!r}")
     n = int(n)
@@ -664,13 +776,13 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL)
     elif isinstance(bbox, str):
         if bbox != "tight":
             raise ValueError(f"bbox: must be (xmin, xmax, ymin, ymax) or 'tight', got {bbox!r}")
-        bbox = _tight_bbox(model, max(60, n // 4), tol)
+        bbox = _tight_bbox(model, max(60, n // 4), member)
     xmin, xmax, ymin, ymax = map(float, bbox)
     xs = np.linspace(xmin, xmax, n)
     ys = np.linspace(ymin, ymax, n)
     hx, hy = xs[1] - xs[0], ys[1] - ys[0]
     X, Y = np.meshgrid(xs, ys)
-    inside = membership(model, X, Y, tol)
+    inside = member(X, Y)
     # Pad with one ring of outside nodes one cell beyond the box.
     pad = np.zeros((n + 2, n + 2), bool)
     pad[1:-1, 1:-1] = inside
@@ -681,7 +793,7 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL)
 
     def member_in_box(px, py):
         inb = (px >= xmin) & (px <= xmax) & (py >= ymin) & (py <= ymax)
-        return membership(model, px, py, tol) & inb
+        return member(px, py) & inb
 
     def centre_inside(j, i):
         return bool(member_in_box(np.array([0.5 * (gx[i] + gx[i + 1])]),
@@ -735,14 +847,15 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL)
     n_void = sum(1 for lp in loops if lp["kind"] == "void")
     return GridResult(loops=loops, area=area, n_components=n_comp, n_voids=n_void,
                       seconds=time.perf_counter() - t0, n=n, bbox=(xmin, xmax, ymin, ymax),
-                      xs=xs, ys=ys, inside=inside, refined=bool(refine))
+                      xs=xs, ys=ys, inside=inside, refined=bool(refine), workspace=workspace, phi=phi,
+                      phi_range=phi_range)
 
 
-def _tight_bbox(model, m, tol):
+def _tight_bbox(model, m, member):
     b = default_bbox(model)
     xs, ys = np.linspace(b[0], b[1], m), np.linspace(b[2], b[3], m)
     X, Y = np.meshgrid(xs, ys)
-    inside = membership(model, X, Y, tol)
+    inside = member(X, Y)
     if not inside.any():
         return b
     hx, hy = 2 * (xs[1] - xs[0]), 2 * (ys[1] - ys[0])

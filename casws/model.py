@@ -378,9 +378,15 @@ class Manipulator:
     joint_limits : tuple of JointLimit
     orientation : (float, float) or None    limits on phi (2.3)
     has_w : bool           False when every platform joint sits at P (no phi)
+    normal_angles : tuple of float or None
+        Only without phi: per leg, the fixed platform orientation whose normal
+        N_U (3.9) the angle xi of that leg is measured from (derived
+        fixed-orientation models of :mod:`casws.workspaces`, whose platform
+        joints are given already turned); None: N_U = G_U for every leg.
     """
 
-    def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w):
+    def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w,
+                 normal_angles=None):
         self.name = name
         self.description = description
         self.source = source
@@ -390,6 +396,13 @@ class Manipulator:
         self.joint_limits = tuple(joint_limits)
         self.orientation = orientation
         self.has_w = bool(has_w)
+        if normal_angles is not None:
+            if self.has_w:
+                raise ValueError("normal_angles are for models without an orientation coordinate")
+            if len(normal_angles) != len(self.legs):
+                raise ValueError(f"normal_angles: need one per leg ({len(self.legs)}), got {len(normal_angles)}")
+            normal_angles = tuple(float(a) for a in normal_angles)
+        self.normal_angles = normal_angles
         self._frozen = True
 
     def __setattr__(self, key, value):
@@ -489,13 +502,17 @@ class Manipulator:
 
         xi_i is the signed angle from the platform normal N_U (3.9) to S_i,
         zeta_i from the base normal G_U = (0, 1) (3.10) to S_i.  Without an
-        orientation coordinate xi is measured from G_U as well.
+        orientation coordinate xi is measured from G_U as well, or from the
+        normal at the fixed orientation ``normal_angles[i]`` of leg i.
         """
         R = self._rot(w)
-        n_u = R @ ca.DM([0.0, 1.0])       # N_U = (-sin phi, cos phi)   (3.9)
         g_u = ca.DM([0.0, 1.0])           # G_U                          (3.10)
+        if self.normal_angles is None:
+            n_us = [R @ g_u] * len(self.legs)           # N_U = (-sin phi, cos phi)   (3.9)
+        else:
+            n_us = [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]    # (3.9) at phi = a
         legs = self.leg_vectors_expr(u, w)
-        xi = [_signed_angle(n_u, d) for d in legs]      # (3.11), (3.12): scale-free in |d|
+        xi = [_signed_angle(n_u, d) for n_u, d in zip(n_us, legs)]      # (3.11), (3.12): scale-free in |d|
         zeta = [_signed_angle(g_u, d) for d in legs]    # (3.13), (3.14)
         return ca.vertcat(*xi), ca.vertcat(*zeta)
 

@@ -119,6 +119,10 @@ class Workspace:
         ``subproblems``, ``failed``, ``seconds`` and more.
     base : dict
         Base joints of the model (for the plot).
+    orientation : dict or None
+        The orientation data of the class (:mod:`casws.workspaces`):
+        ``{"phi": PHI}`` (constant), ``{"phi_range": [MIN, MAX]}`` (inclusive,
+        total; dextrous: the whole circle), None (maximal); radians.
     """
 
     model: str
@@ -132,6 +136,7 @@ class Workspace:
     stats: dict = field(default_factory=dict)
     base: dict = field(default_factory=dict)
     options: dict = field(default_factory=dict)
+    orientation: dict | None = None
 
     # -------------------------------------------------------------- summary
     @property
@@ -178,11 +183,22 @@ class Workspace:
                 w += winding(lp.xy, pts)
         return w > 0
 
+    @property
+    def workspace_title(self) -> str:
+        """The class with its orientation data in degrees, e.g. ``total, phi in [-15, 15] deg``."""
+        o = self.orientation or {}
+        if "phi" in o:
+            return f"{self.workspace}, phi = {math.degrees(o['phi']):.4g} deg"
+        if "phi_range" in o and self.workspace != "dextrous":
+            lo, hi = (math.degrees(t) for t in o["phi_range"])
+            return f"{self.workspace}, phi in [{lo:.4g}, {hi:.4g}] deg"
+        return self.workspace
+
     def summary(self) -> str:
         """The short summary that ``python -m casws.trace`` prints."""
         s = self.stats
         lines = [
-            f"model: {self.model}   method: {self.method}   solver: {self.solver}   workspace: {self.workspace}",
+            f"model: {self.model}   method: {self.method}   solver: {self.solver}   workspace: {self.workspace_title}",
             f"components: {self.n_components}   voids: {self.n_voids}   area: {self.area:.6g}",
             f"bifurcation points: {len(self.bifurcation_points)}   P-I points: {len(self.pi_points)}",
             f"sub-problems: {s.get('subproblems', 0)} solved, {s.get('failed', 0)} failed   "
@@ -199,6 +215,7 @@ class Workspace:
             "schema": SCHEMA,
             "model": self.model,
             "workspace": self.workspace,
+            "orientation": None if self.orientation is None else dict(self.orientation),
             "method": self.method,
             "solver": self.solver,
             "area": self.area,
@@ -230,7 +247,7 @@ class Workspace:
                    workspace=d.get("workspace", "maximal"), complete=d.get("complete", True),
                    missing=list(d.get("missing", [])), radiating_points=[tuple(p) for p in d.get("radiating_points", [])],
                    stats=dict(d.get("stats", {})), base={k: tuple(v) for k, v in d.get("base", {}).items()},
-                   options=dict(d.get("options", {})))
+                   options=dict(d.get("options", {})), orientation=d.get("orientation"))
 
     @classmethod
     def from_json(cls, path) -> "Workspace":
@@ -279,7 +296,7 @@ class Workspace:
         for name, (bx, by) in self.base.items():
             ax.plot(bx, by, "^", color="#444444", ms=6)
             ax.annotate(name, (bx, by), textcoords="offset points", xytext=(4, -10), fontsize=7)
-        title = f"{self.model} ({self.workspace}, {self.method}/{self.solver}): area {self.area:.4g}"
+        title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area {self.area:.4g}"
         if not self.complete:
             title += " INCOMPLETE"
         ax.set_title(title, fontsize=9)

@@ -104,8 +104,9 @@ class TraceOptions:
     record: list | None = None
 
 
-def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> Workspace:
-    """Trace the complete maximal workspace of a model.
+def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str = "maximal", phi=None,
+                    phi_range=None, **options) -> Workspace:
+    """Trace the complete workspace of a model: maximal, or another class of Merlet's.
 
     Parameters
     ----------
@@ -113,6 +114,12 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> 
         A model file or a loaded model.
     method : {"chord", "ray"}
     solver : {"lfopc", "ipopt"} or a Solver
+    workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
+        The class (:mod:`casws.workspaces`).
+    phi : float, optional
+        The orientation of the constant class, radians in [-pi, pi].
+    phi_range : (float, float), optional
+        [MIN, MAX] of the inclusive and total classes, radians in [-pi, pi].
     **options
         Fields of :class:`TraceOptions`.
 
@@ -121,11 +128,19 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> 
     Workspace
         With ``complete`` False (and ``missing`` saying what) when some part
         could not be traced.
+
+    Raises
+    ------
+    ValueError
+        An unknown method or class, or orientation data that do not fit the class.
     """
     if not isinstance(model, Manipulator):
         model = load_model(model)
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    if workspace != "maximal" or phi is not None or phi_range is not None:
+        from .workspaces import trace_class      # derived models; no class-specific code in the tracer
+        return trace_class(model, workspace, phi, phi_range, method, solver, **options)
     opts = TraceOptions(**options)
     return Tracer(model, method, solver, opts).run()
 
