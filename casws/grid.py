@@ -891,12 +891,15 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
-    """``python -m casws.grid MODEL.yaml [--grid N] [--no-refine] [--out JSON] [--plot PNG]``."""
+    """``python -m casws.grid MODEL.yaml [--grid N] [--no-refine] [--workspace CLASS [--phi PHI]
+    [--phi-range MIN MAX]] [--out JSON] [--plot PNG]``."""
+    import sys
     from .errors import ArgumentParser, ModelError, cli_error
-    from .model import load_model
+    from .model import load_model, protect_negative_numbers
+    from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
     ap = ArgumentParser(prog="python -m casws.grid",
-                        description="Maximal workspace by the discretization method (1.3.1), "
+                        description="A workspace (maximal by default) by the discretization method (1.3.1), "
                                     "exact membership, boundary refined by bisection.")
     ap.add_argument("model", help="model YAML file")
     ap.add_argument("--grid", type=int, default=200, metavar="N", help="grid nodes per axis (default 200)")
@@ -906,19 +909,26 @@ def _main(argv=None) -> int:
     ap.add_argument("--tight", action="store_true", help="grid on the members' extent found by a coarse pass")
     ap.add_argument("--out", help="write the casws.result/1 JSON here")
     ap.add_argument("--plot", help="write a PNG of the workspace here")
-    args = ap.parse_args(argv)
+    add_class_arguments(ap)
+    argv = sys.argv[1:] if argv is None else argv
+    args = ap.parse_args(protect_negative_numbers(argv, CLASS_OPTIONS))
     if args.grid < 3:
         return cli_error("--grid: must be at least 3")
+    try:
+        workspace, phi, phi_range = class_arguments(args)
+    except ValueError as exc:
+        return cli_error(exc)
     try:
         model = load_model(args.model)
     except ModelError as exc:
         return cli_error(exc)
     try:
         res = grid_workspace(model, n=args.grid, bbox="tight" if args.tight else args.bbox,
-                             refine=not args.no_refine)
+                             refine=not args.no_refine, workspace=workspace, phi=phi, phi_range=phi_range)
     except ValueError as exc:
         return cli_error(exc)
-    print(f"model: {model.name}   method: grid {res.n} x {res.n}{'' if res.refined else ' (unrefined)'}")
+    print(f"model: {model.name}   method: grid {res.n} x {res.n}{'' if res.refined else ' (unrefined)'}   "
+          f"workspace: {res.workspace}")
     print(f"components: {res.n_components}   voids: {res.n_voids}   area: {res.area:.6g}   "
           f"seconds: {res.seconds:.3f}")
     for lp in res.loops:

@@ -648,14 +648,14 @@ class Manipulator:
 
 
 # ------------------------------------------------------------------ command line
-def _protect_negative_pose(argv) -> list:
-    """argparse takes ``-90deg``, ``-pi/2`` or ``-sqrt(2)`` after ``--pose`` for options (only plain
+def protect_negative_numbers(argv, options) -> list:
+    """argparse takes ``-90deg``, ``-pi/2`` or ``-sqrt(2)`` after an option for options (only plain
     negative numbers pass); a leading space keeps such number expressions positional
-    (parse_number ignores it)."""
+    (parse_number ignores it).  ``options``: option name -> number of values it takes."""
     argv = list(argv)
     for i, arg in enumerate(argv):
-        if arg == "--pose":
-            for j in range(i + 1, min(i + 4, len(argv))):
+        if arg in options:
+            for j in range(i + 1, min(i + 1 + options[arg], len(argv))):
                 if argv[j].startswith("-"):
                     try:
                         parse_number(argv[j])
@@ -663,6 +663,11 @@ def _protect_negative_pose(argv) -> list:
                         continue
                     argv[j] = " " + argv[j]
     return argv
+
+
+def _protect_negative_pose(argv) -> list:
+    """:func:`protect_negative_numbers` for the three values of ``--pose``."""
+    return protect_negative_numbers(argv, {"--pose": 3})
 
 
 def main(argv=None) -> int:

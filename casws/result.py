@@ -204,6 +204,8 @@ class Workspace:
             f"sub-problems: {s.get('subproblems', 0)} solved, {s.get('failed', 0)} failed   "
             f"seconds: {s.get('seconds', 0.0):.3f}",
         ]
+        if not self.loops and self.stats.get("empty"):
+            lines.append(f"empty: {self.stats['empty']}")
         if not self.complete:
             lines.append("INCOMPLETE: " + "; ".join(self.missing))
         return "\n".join(lines)

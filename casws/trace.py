@@ -1,6 +1,9 @@
-"""``python -m casws.trace``: trace a maximal workspace, write the JSON result and the plot.
+"""``python -m casws.trace``: trace a workspace, write the JSON result and the plot.
 
-A thin layer over :func:`casws.tracing.trace_workspace`.
+A thin layer over :func:`casws.tracing.trace_workspace` (and, for
+``--method grid``, :func:`casws.grid.grid_workspace`).  ``--workspace``
+chooses the class (:mod:`casws.workspaces`); ``--phi`` and ``--phi-range``
+take radians, or degrees with a trailing ``deg``, as the model files.
 """
 
 from __future__ import annotations
@@ -10,13 +13,16 @@ import sys
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .model import protect_negative_numbers
+from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"
 
 
 def _parser():
     ap = ArgumentParser(prog="python -m casws.trace",
-                                 description="Trace the complete maximal workspace of a planar parallel manipulator.")
+                                 description="Trace the complete workspace (maximal, constant, inclusive, total or "
+                                             "dextrous) of a planar parallel manipulator.")
     ap.add_argument("model", nargs="?", default=None,
                     help="model YAML file (default: models/haug_standard.yaml)")
     ap.add_argument("--method", choices=("chord", "ray", "grid"), default="chord",
@@ -30,6 +36,7 @@ def _parser():
     ap.add_argument("--ray-step", type=float, default=5.0, metavar="DEG", help="ray increment in degrees (default 5)")
     ap.add_argument("--out", default="workspace.json", metavar="result.json", help="JSON result (default workspace.json)")
     ap.add_argument("--plot", default="workspace.png", metavar="figure.png", help="figure (default workspace.png)")
+    add_class_arguments(ap)
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr and no summary")
     return ap
 
@@ -41,7 +48,8 @@ def main(argv=None) -> int:
 
 def _main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 complete, 1 incomplete, 2 bad input)."""
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = _parser().parse_args(protect_negative_numbers(argv, CLASS_OPTIONS))
     from .model import load_model
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)
@@ -49,6 +57,10 @@ def _main(argv=None) -> int:
         return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
     if not 0 < args.ray_step <= 90:
         return cli_error(f"--ray-step: must be in (0, 90] degrees, got {args.ray_step}")
+    try:
+        workspace, phi, phi_range = class_arguments(args)
+    except ValueError as exc:
+        return cli_error(exc)
     try:
         model = load_model(model_path)
     except ModelError as exc:
@@ -58,10 +70,12 @@ def _main(argv=None) -> int:
     try:
         if args.method == "grid":
             from .grid import grid_workspace
-            ws = grid_workspace(model, n=args.grid, bbox="tight").to_workspace(model)
+            ws = grid_workspace(model, n=args.grid, bbox="tight", workspace=workspace, phi=phi,
+                                phi_range=phi_range).to_workspace(model)
         else:
-            ws = trace_workspace(model, method=args.method, solver=args.solver, chord_length=args.chord_length,
-                                 ray_step=args.ray_step, progress=not args.quiet)
+            ws = trace_workspace(model, method=args.method, solver=args.solver, workspace=workspace, phi=phi,
+                                 phi_range=phi_range, chord_length=args.chord_length, ray_step=args.ray_step,
+                                 progress=not args.quiet)
     except TraceError as exc:
         print(f"casws: trace failed: {exc}", file=sys.stderr)
         return 1

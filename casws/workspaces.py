@@ -64,7 +64,7 @@ import numpy as np
 from .model import JointLimit, Leg, Manipulator
 from .result import BoundaryPoint, Workspace
 
-__all__ = ["CLASSES", "SPACING", "check_spec", "orientation_record", "frozen_model", "inclusive_model",
+__all__ = ["CLASSES", "SPACING", "check_spec", "add_class_arguments", "class_arguments", "orientation_record", "frozen_model", "inclusive_model",
            "WorstCase", "trace_class"]
 
 CLASSES = ("maximal", "constant", "inclusive", "total", "dextrous")
@@ -134,6 +134,44 @@ def check_spec(workspace, phi=None, phi_range=None, names=None):
         raise ValueError(f"{nm['phi_range']}: only the inclusive and total workspaces take an orientation range, "
                          f"not the {workspace} one")
     return workspace, phi, phi_range
+
+
+#: The class options of the command lines and how many values each takes.
+CLASS_OPTIONS = {"--phi": 1, "--phi-range": 2}
+
+
+def add_class_arguments(ap):
+    """Add ``--workspace``, ``--phi`` and ``--phi-range`` to an argument parser."""
+    ap.add_argument("--workspace", default="maximal", choices=CLASSES,
+                    help="workspace class (default maximal): constant (phi = PHI), inclusive (some phi in "
+                         "[MIN, MAX]), total (every phi in [MIN, MAX]), dextrous (every phi)")
+    ap.add_argument("--phi", metavar="PHI", help="orientation of the constant workspace, radians or with a "
+                                                "trailing 'deg', in [-180deg, 180deg]")
+    ap.add_argument("--phi-range", nargs=2, metavar=("MIN", "MAX"),
+                    help="orientation range of the inclusive and total workspaces, radians or with a trailing "
+                         "'deg', in [-180deg, 180deg]")
+
+
+def class_arguments(args):
+    """(workspace, phi, phi_range) from parsed arguments, angles in radians.
+
+    Raises
+    ------
+    ValueError
+        Naming the option, as :func:`check_spec`.
+    """
+    from .expr import ExprError, parse_number
+
+    def num(opt, text):
+        try:
+            return parse_number(text)
+        except ExprError as exc:
+            raise ValueError(f"{opt}: must be an angle (radians, or with a trailing 'deg'), got {text!r} "
+                             f"({exc})") from None
+    phi = None if args.phi is None else num("--phi", args.phi)
+    rng = None if args.phi_range is None else tuple(num("--phi-range", t) for t in args.phi_range)
+    return check_spec(args.workspace, phi, rng,
+                      names={"workspace": "--workspace", "phi": "--phi", "phi_range": "--phi-range"})
 
 
 def orientation_record(workspace, phi=None, phi_range=None):
