@@ -235,3 +235,41 @@ def ipopt():
 # ============================================================================
 # END solver fixtures
 # ============================================================================
+
+
+# ============================================================================
+# BEGIN workspace-class fixtures (tests/test_workspaces.py, issue 6)
+# ============================================================================
+
+@functools.lru_cache(maxsize=None)
+def _cached_class_trace(stem, workspace, phi, phi_range, method, solver):
+    import casws
+    return casws.trace_workspace(str(MODELS / f"{stem}.yaml"), method=method, solver=solver,
+                                 workspace=workspace, phi=phi, phi_range=phi_range)
+
+
+@functools.lru_cache(maxsize=None)
+def _cached_class_grid(stem, workspace, phi, phi_range, n):
+    from casws.grid import grid_workspace
+    from casws.model import load_model
+    return grid_workspace(load_model(MODELS / f"{stem}.yaml"), n=n, bbox="tight", workspace=workspace,
+                          phi=phi, phi_range=phi_range)
+
+
+@pytest.fixture(scope="session")
+def traced_class():
+    """``traced_class(stem, workspace, phi=None, phi_range=None, method="chord", solver="lfopc")``:
+    a traced workspace class (radians), each run once per session."""
+    return lambda stem, workspace, phi=None, phi_range=None, method="chord", solver="lfopc": \
+        _cached_class_trace(stem, workspace, phi, None if phi_range is None else tuple(phi_range), method, solver)
+
+
+@pytest.fixture(scope="session")
+def grid_class():
+    """``grid_class(stem, workspace, phi=None, phi_range=None, n=200) -> GridResult``: the exact grid of a class."""
+    return lambda stem, workspace, phi=None, phi_range=None, n=200: \
+        _cached_class_grid(stem, workspace, phi, None if phi_range is None else tuple(phi_range), n)
+
+# ============================================================================
+# END workspace-class fixtures
+# ============================================================================

@@ -1,0 +1,225 @@
+"""The workspace classes (casws.workspaces): each class traced by the chord method against the
+exact grid reference (casws.grid), nesting, a closed form, the derived models, the result
+records and the command-line errors."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import casws
+from casws import trace as trace_cli
+from casws.grid import class_membership
+from casws.model import load_model, model_from_dict
+from casws.result import Workspace
+from casws.workspaces import check_spec, frozen_model, trace_class
+
+from conftest import GOOD_PLATFORM_MODEL, MODELS
+
+D = math.radians
+#: Per model: PHI of the constant class and [MIN, MAX] of the inclusive and total classes
+#: (M3: about the orientation of its largest constant-orientation workspace).
+CASES = {"haug_standard": (0.0, (D(-10), D(10))), "merlet_M3_centroid": (D(40), (D(30), D(50)))}
+AREA_TOL = 5e-3
+
+
+def _spec(stem, workspace):
+    phi, rng = CASES[stem]
+    return {"constant": {"phi": phi}, "inclusive": {"phi_range": rng}, "total": {"phi_range": rng},
+            "dextrous": {}, "maximal": {}}[workspace]
+
+
+@pytest.mark.parametrize("stem", sorted(CASES))
+@pytest.mark.parametrize("workspace", ["constant", "inclusive", "total"])
+def test_class_area_against_grid(stem, workspace, traced_class, grid_class):
+    """Area within 0.5% of the exact grid, same components and voids, complete."""
+    ws = traced_class(stem, workspace, **_spec(stem, workspace))
+    ref = grid_class(stem, workspace, **_spec(stem, workspace))
+    assert ws.complete, ws.missing
+    assert ref.area > 0
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
+    assert (ws.n_components, ws.n_voids) == (ref.n_components, ref.n_voids)
+    assert ws.workspace == workspace
+
+
+@pytest.mark.parametrize("stem", sorted(CASES))
+def test_dextrous_is_proven_empty(stem, traced_class, grid_class):
+    """Neither model keeps leg 1 within its limits over a full turn: empty, complete, and the grid agrees."""
+    ws = traced_class(stem, "dextrous")
+    assert ws.complete and ws.loops == [] and ws.area == 0.0
+    assert "leg l1" in ws.stats["empty"]
+    assert grid_class(stem, "dextrous", n=80).area == 0.0
+
+
+@pytest.mark.parametrize("stem", sorted(CASES))
+def test_traced_points_exact_membership_and_nesting(stem, traced_class):
+    """Every traced boundary point of a class is (within 1e-6 of the diameter) a member of its class by
+    the exact test, and of every larger class: total within constant (PHI in the range) within
+    inclusive within maximal; the areas are ordered likewise."""
+    m = load_model(MODELS / f"{stem}.yaml")
+    phi, rng = CASES[stem]
+    order = [("total", {"phi_range": rng}), ("constant", {"phi": phi}), ("inclusive", {"phi_range": rng}),
+             ("maximal", {})]
+    areas = []
+    for i, (kind, kw) in enumerate(order):
+        ws = traced_class(stem, kind, **kw)
+        xy = np.vstack([lp.xy for lp in ws.loops])
+        tol = 1e-6 * ws.diameter
+        for bigger, bkw in order[i:]:
+            assert class_membership(m, xy[:, 0], xy[:, 1], bigger, tol=tol, **bkw).all(), (kind, bigger)
+        areas.append(ws.area)
+    assert areas == sorted(areas) and areas[0] > 0
+    # and points just outside the total boundary are outside the total class
+    ws = traced_class(stem, "total", phi_range=rng)
+    for lp in ws.loops:
+        xy = lp.xy
+        d = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
+        out = xy + 1e-3 * ws.diameter * np.column_stack([d[:, 1], -d[:, 0]]) / np.hypot(*d.T)[:, None]
+        assert not class_membership(m, out[:, 0], out[:, 1], "total", phi_range=rng).any()
+
+
+def _annuli_upper_area(annuli, n=200001):
+    """Area of the intersection of annuli (cx, r, R), centres on the x-axis, in y >= 0, by slices:
+    at height y each annulus is one or two x-intervals, their intersection has an exact length;
+    the lengths are integrated over y by Simpson's rule."""
+    ys = np.linspace(0.0, min(R for _, _, R in annuli), n)
+    total = np.zeros(n)
+    for k, y in enumerate(ys):
+        sets = []
+        for cx, r, R in annuli:
+            w = math.sqrt(max(R * R - y * y, 0.0))
+            if y >= r:
+                sets.append([(cx - w, cx + w)])
+            else:
+                v = math.sqrt(r * r - y * y)
+                sets.append([(cx - w, cx - v), (cx + v, cx + w)])
+        cur = sets[0]
+        for s in sets[1:]:
+            cur = [(max(a, c), min(b, d)) for a, b in cur for c, d in s if min(b, d) > max(a, c)]
+        total[k] = sum(b - a for a, b in cur)
+    h = ys[1] - ys[0]
+    return h / 3 * (total[0] + total[-1] + 4 * total[1:-1:2].sum() + 2 * total[2:-1:2].sum())
+
+
+def test_constant_haug_closed_form(traced_class, grid_class):
+    """haug_standard at phi = 0: leg i needs |P - (b_i - p_i)| in [l_min, l_max] (4.15), and the joint
+    limits of +-90deg at both ends say every leg points upwards, y_P >= 0 (the joints lie on the
+    x-axis).  So the workspace is three annuli centred at (0, 0), (2, 0), (1, 0) cut by the x-axis."""
+    exact = _annuli_upper_area([(0.0, math.sqrt(2), 2.0), (2.0, math.sqrt(2), 2.0), (1.0, 1.0, math.sqrt(3))])
+    assert grid_class("haug_standard", "constant", phi=0.0).area == pytest.approx(exact, rel=5e-4)
+    ws = traced_class("haug_standard", "constant", phi=0.0)
+    assert ws.area == pytest.approx(exact, rel=AREA_TOL)
+    for p in (q for lp in ws.loops for q in lp.points):
+        assert p.phi == 0.0 and p.y >= -1e-9
+
+
+def test_points_record_orientation(traced_class, tmp_path):
+    """constant: phi = PHI; total: the worst phi of the range, at which an active constraint is at its
+    limit; the legs are the model's at (x, y, phi); the JSON records the class and the orientation."""
+    m = load_model(MODELS / "merlet_M3_centroid.yaml")
+    phi, rng = CASES["merlet_M3_centroid"]
+    ws = traced_class("merlet_M3_centroid", "total", phi_range=rng)
+    pts = [p for lp in ws.loops for p in lp.points]
+    assert all(rng[0] - 1e-12 <= p.phi <= rng[1] + 1e-12 for p in pts)
+    inner = [p for p in pts if not p.bifurcation][:40]
+    for p in inner:
+        assert np.allclose(p.legs, m.legs_at(p.x, p.y, p.phi), atol=1e-9)
+        marg = m.margins_at(p.x, p.y, p.phi)
+        assert p.active and min(abs(marg[a]) for a in p.active) < 1e-5
+    assert ws.stats["orientation_samples"] >= 5 and ws.stats["refined_points"] > 0
+    path = tmp_path / "t.json"
+    ws.to_json(path)
+    doc = json.loads(path.read_text())
+    assert doc["workspace"] == "total" and doc["orientation"] == {"phi_range": list(rng)}
+    back = Workspace.from_json(path)
+    assert back.orientation == {"phi_range": list(rng)} and back.area == pytest.approx(ws.area, rel=1e-12)
+    c = traced_class("merlet_M3_centroid", "constant", phi=phi)
+    assert {p.phi for lp in c.loops for p in lp.points} == {phi}
+    assert c.to_dict()["orientation"] == {"phi": phi}
+    assert "constant, phi = 40 deg" in c.workspace_title
+
+
+def test_frozen_model_margins_are_the_models_at_each_phi():
+    """The derived model of K orientations has, at any point, exactly the model's margins at each phi_k."""
+    m = load_model(MODELS / "haug_standard.yaml")
+    phis = [-0.3, 0.1, 0.7]
+    d, names = frozen_model(m, phis)
+    assert not d.has_w and len(d.constraint_names) == 3 * len(m.constraint_names)
+    for x, y in [(0.9, 1.3), (0.2, 0.8), (1.6, 0.3)]:
+        md = d.margins_at(x, y)
+        for k, ph in enumerate(phis):
+            mo = m.margins_at(x, y, ph)
+            for name, v in md.items():
+                if name.split(".")[0].endswith(f"@{k}") or (name.startswith(("xi", "zeta"))
+                                                            and (int(name.split(".")[0].lstrip("xizeta")) - 1) // 3 == k):
+                    assert v == pytest.approx(mo[names[name]], abs=1e-12)
+
+
+def test_constant_outside_orientation_limits_is_empty(model_writer):
+    """PHI outside the orientation limits (2.3): an empty, complete result without a trace."""
+    m = load_model(model_writer.good())
+    ws = trace_class(m, "constant", phi=D(120))
+    assert ws.complete and ws.area == 0.0 and ws.loops == [] and "orientation limits" in ws.stats["empty"]
+    assert not class_membership(m, np.array([0.5]), np.array([1.2]), "constant", phi=D(120)).any()
+
+
+def test_model_without_orientation_every_class_is_maximal(traced, traced_class):
+    """two_leg_L3 has no orientation coordinate: the configuration does not depend on phi."""
+    ws = traced_class("two_leg_L3", "total", phi_range=(D(-20), D(20)), solver="ipopt")
+    assert ws.complete and ws.workspace == "total"
+    assert ws.area == pytest.approx(traced("two_leg_L3").area, rel=1e-12)
+
+
+@pytest.mark.parametrize("kw, what", [
+    ({"workspace": "constant"}, "phi: is required"),
+    ({"workspace": "total"}, "phi_range: is required"),
+    ({"workspace": "maximal", "phi": 0.1}, "phi: only the constant"),
+    ({"workspace": "dextrous", "phi_range": (0, 1)}, "phi_range: only the inclusive and total"),
+    ({"workspace": "inclusive", "phi_range": (0.5, 0.2)}, "MIN must be less than MAX"),
+    ({"workspace": "constant", "phi": 4.0}, "[-180deg, 180deg]"),
+    ({"workspace": "tilted"}, "workspace: must be one of"),
+])
+def test_check_spec_errors(kw, what):
+    with pytest.raises(ValueError) as exc:
+        check_spec(**kw)
+    assert what in str(exc.value)
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["--workspace", "constant"], "--phi: is required for the constant workspace"),
+    (["--workspace", "total", "--phi-range", "10deg", "-10deg"], "--phi-range: MIN must be less than MAX"),
+    (["--phi", "0"], "--phi: only the constant workspace"),
+    (["--workspace", "constant", "--phi", "10deg", "--phi-range", "-1", "1"], "--phi-range: only the inclusive"),
+    (["--workspace", "dextrous", "--phi-range", "-pi/2", "1"], "--phi-range: only the inclusive"),
+    (["--workspace", "constant", "--phi", "200deg"], "--phi: must be an angle in [-180deg, 180deg]"),
+    (["--workspace", "constant", "--phi", "x"], "--phi: must be an angle"),
+    (["--workspace", "inclusive"], "--phi-range: is required"),
+    (["--workspace", "sideways"], "--workspace: invalid choice"),
+])
+def test_cli_class_errors_one_line_exit_2(argv, what, capsys):
+    with pytest.raises(SystemExit) as exc:       # argparse's own errors exit from inside main
+        raise SystemExit(trace_cli.main(argv + ["--quiet"]))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("casws: error: ") and what in lines[0], err
+
+
+def test_cli_constant_and_grid(tmp_path, capsys):
+    """A class through the command line, traced and by the grid, with negative angles in degrees."""
+    docs = {}
+    for method in ("chord", "grid"):
+        out = tmp_path / f"{method}.json"
+        rc = trace_cli.main([str(MODELS / "haug_standard.yaml"), "--workspace", "constant", "--phi", "-5deg",
+                             "--method", method, "--grid", "150", "--out", str(out),
+                             "--plot", str(tmp_path / f"{method}.png")])
+        assert rc == 0
+        docs[method] = json.loads(out.read_text())
+        assert docs[method]["workspace"] == "constant"
+        assert docs[method]["orientation"]["phi"] == pytest.approx(D(-5), abs=1e-15)
+        assert (tmp_path / f"{method}.png").read_bytes()[:4] == b"\x89PNG"
+    assert "workspace: constant, phi = -5 deg" in capsys.readouterr().out
+    assert docs["chord"]["area"] == pytest.approx(docs["grid"]["area"], rel=AREA_TOL)
