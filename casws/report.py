@@ -8,11 +8,21 @@ bifurcation and P-I points, sub-problems, failures and seconds per method and
 solver, with the area difference and the Hausdorff distance (both
 directions) of each traced boundary to the grid's.  ``DIR/report.json`` holds
 the same numbers.
+
+For a model with an orientation coordinate the section also has the other
+workspace classes (:mod:`casws.workspaces`), traced by the chord method with
+LFOPC against the grid of the same class: constant orientation at PHI*, the
+orientation whose constant-orientation workspace is largest (the grid's
+area at 5 degree steps within the orientation limits, 60 x 60), and the
+inclusive and total workspaces of PHI* +- 10 degrees (clipped to the
+limits), and the dextrous workspace.  An empty class is listed as empty,
+with the reason when its emptiness is proven.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -26,6 +36,8 @@ __all__ = ["directed_hausdorff", "model_rows", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = (("chord", "lfopc"), ("chord", "ipopt"), ("ray", "lfopc"), ("ray", "ipopt"))
+#: Half width of the orientation range of the inclusive and total classes in the report.
+HALF_RANGE = math.radians(10.0)
 
 
 def directed_hausdorff(pts, loops) -> float:
@@ -54,6 +66,66 @@ def _densify(loops, step):
     return np.vstack(out) if out else np.zeros((0, 2))
 
 
+def _compare(model, ws, ref, sec) -> dict:
+    """One report row: a traced workspace against the grid result ``ref`` of the same class."""
+    ref_loops = [(np.asarray(lp["points"]), lp["closed"]) for lp in ref.loops]
+    loops = [(lp.xy, lp.closed) for lp in ws.loops]
+    step = 0.002 * max(ws.diameter, 1e-12)
+    h_tr = directed_hausdorff(_densify(loops, step), ref_loops) if loops else float("inf")
+    h_ref = directed_hausdorff(_densify(ref_loops, step), loops) if loops else float("inf")
+    if not loops and not ref_loops:
+        h_tr = h_ref = 0.0                        # both empty
+    return {"model": model.name, "workspace": ws.workspace, "orientation": ws.orientation,
+            "method": ws.method, "solver": ws.solver, "area": ws.area,
+            "area_diff_rel": ws.area / ref.area - 1.0 if ref.area else (0.0 if ws.area == 0 else float("nan")),
+            "components": ws.n_components, "voids": ws.n_voids,
+            "bifurcation_points": len(ws.bifurcation_points), "pi_points": len(ws.pi_points),
+            "subproblems": ws.stats.get("subproblems", 0), "failed": ws.stats.get("failed", 0),
+            "seconds": sec, "complete": ws.complete, "missing": ws.missing,
+            "hausdorff_traced_to_grid": h_tr, "hausdorff_grid_to_traced": h_ref,
+            "diameter": ws.diameter, "empty": ws.stats.get("empty"),
+            "grid_area": ref.area, "grid_components": ref.n_components, "grid_voids": ref.n_voids}
+
+
+def class_choice(model):
+    """(PHI*, [MIN, MAX]) of the report's classes: the orientation with the largest
+    constant-orientation workspace (grid areas at 5 degree steps, 60 x 60) and PHI* +- 10 degrees,
+    within the orientation limits (2.3) and [-180deg, 180deg]."""
+    from .grid import grid_workspace
+    lo, hi = model.orientation or (-math.pi, math.pi)
+    lo, hi = max(lo, -math.pi), min(hi, math.pi)
+    phis = [p for p in np.radians(np.arange(-180, 181, 5)) if lo <= p <= hi] or [0.5 * (lo + hi)]
+    areas = [grid_workspace(model, n=60, workspace="constant", phi=float(p)).area for p in phis]
+    best = float(phis[int(np.argmax(areas))])
+    return best, (max(lo, best - HALF_RANGE), min(hi, best + HALF_RANGE))
+
+
+def class_rows(path, grid_n: int = 300, fig_dir=None):
+    """The constant, inclusive, total and dextrous classes of one model, traced by the chord method
+    with LFOPC against the grid of each class; [] for a model without orientation (every class
+    is its maximal workspace)."""
+    from .grid import grid_workspace
+    from .model import load_model
+    from .tracing import trace_workspace
+    model = load_model(path)
+    if not model.has_w:
+        return []
+    phi, rng = class_choice(model)
+    rows = []
+    for kind, kw in (("constant", {"phi": phi}), ("inclusive", {"phi_range": rng}), ("total", {"phi_range": rng}),
+                     ("dextrous", {})):
+        ref = grid_workspace(model, n=grid_n, bbox="tight", workspace=kind, **kw)
+        t = time.perf_counter()
+        ws = trace_workspace(model, method="chord", solver="lfopc", workspace=kind, **kw)
+        row = _compare(model, ws, ref, time.perf_counter() - t)
+        row["title"] = ws.workspace_title
+        rows.append(row)
+        if fig_dir is not None and ws.loops:
+            row["figure"] = f"{Path(path).stem}_{kind}.png"
+            ws.save_plot(Path(fig_dir) / row["figure"])
+    return rows
+
+
 def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
     """Trace one model every way and compare with the grid; returns (rows, grid summary)."""
     from .grid import grid_workspace
@@ -63,24 +135,11 @@ def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
     t = time.perf_counter()
     ref = grid_workspace(model, n=grid_n, bbox="tight")
     ref_sec = time.perf_counter() - t
-    ref_loops = [(np.asarray(lp["points"]), lp["closed"]) for lp in ref.loops]
     rows = []
     for method, solver in runs:
         t = time.perf_counter()
         ws = trace_workspace(model, method=method, solver=solver)
-        sec = time.perf_counter() - t
-        loops = [(lp.xy, lp.closed) for lp in ws.loops]
-        step = 0.002 * max(ws.diameter, 1e-12)
-        h_tr = directed_hausdorff(_densify(loops, step), ref_loops) if loops else float("inf")
-        h_ref = directed_hausdorff(_densify(ref_loops, step), loops) if loops else float("inf")
-        rows.append({"model": model.name, "method": method, "solver": solver, "area": ws.area,
-                     "area_diff_rel": ws.area / ref.area - 1.0 if ref.area else float("nan"),
-                     "components": ws.n_components, "voids": ws.n_voids,
-                     "bifurcation_points": len(ws.bifurcation_points), "pi_points": len(ws.pi_points),
-                     "subproblems": ws.stats.get("subproblems", 0), "failed": ws.stats.get("failed", 0),
-                     "seconds": sec, "complete": ws.complete, "missing": ws.missing,
-                     "hausdorff_traced_to_grid": h_tr, "hausdorff_grid_to_traced": h_ref,
-                     "diameter": ws.diameter})
+        rows.append(_compare(model, ws, ref, time.perf_counter() - t))
         if fig_dir is not None and method == "chord" and solver == "lfopc":
             ws.save_plot(Path(fig_dir) / f"{Path(path).stem}.png")
     grid = {"area": ref.area, "components": ref.n_components, "voids": ref.n_voids, "n": grid_n,
@@ -95,6 +154,8 @@ def main(argv=None) -> int:
         ap.add_argument("--out", default="report", metavar="DIR", help="output folder (default ./report)")
         ap.add_argument("--models", nargs="*", metavar="STEM", help="model file stems (default: all in models/)")
         ap.add_argument("--grid", type=int, default=300, metavar="N", help="grid nodes per axis of the reference")
+        ap.add_argument("--no-classes", action="store_true",
+                        help="leave out the constant, inclusive, total and dextrous workspaces")
         args = ap.parse_args(argv)
         stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
         out = Path(args.out)
@@ -110,9 +171,10 @@ def main(argv=None) -> int:
             print(f"[{k + 1}/{len(stems)}] {stem} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
             try:
                 rows, grid = model_rows(path, args.grid, fig_dir=out)
+                classes = [] if args.no_classes else class_rows(path, args.grid, fig_dir=out)
             except ModelError as exc:
                 return cli_error(exc)
-            doc.append({"model": stem, "grid": grid, "runs": rows})
+            doc.append({"model": stem, "grid": grid, "runs": rows, "classes": classes})
             lines += [f"## {stem}", "", f"![{stem}]({Path(path).stem}.png)", "",
                       f"Grid: area {grid['area']:.6g}, {grid['components']} components, {grid['voids']} voids "
                       f"({grid['seconds']:.2f} s).", "",
@@ -127,10 +189,34 @@ def main(argv=None) -> int:
                              f"{r['hausdorff_traced_to_grid'] / d:.2e} | {r['hausdorff_grid_to_traced'] / d:.2e} | "
                              f"{'yes' if r['complete'] else 'NO: ' + '; '.join(r['missing'])[:120]} |")
             lines.append("")
+            lines += _class_lines(classes)
         (out / "report.md").write_text("\n".join(lines) + "\n")
         (out / "report.json").write_text(json.dumps(doc, indent=1) + "\n")
         print(f"wrote {out / 'report.md'} ({len(stems)} models, {time.perf_counter() - t0:.0f} s)")
         return 0
+
+
+def _class_lines(classes) -> list:
+    """The report.md lines of the workspace classes of one model."""
+    if not classes:
+        return []
+    out = ["Workspace classes (chord method, LFOPC; grid of the same class as the reference):", "",
+           "| class | area | grid area | diff | comp. | voids | sub-problems | seconds | H tr->grid "
+           "| H grid->tr | complete |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in classes:
+        if r["area"] == 0 and r["grid_area"] == 0:
+            why = f"empty: {r['empty']}" if r["empty"] else "empty (grid and trace)"
+            out.append(f"| {r['title']} | 0 | 0 | | 0 | 0 | 0 | {r['seconds']:.2f} | | | "
+                       f"{'yes' if r['complete'] else 'NO'}, {why} |")
+            continue
+        d = max(r["diameter"], 1e-300)
+        out.append(f"| {r['title']} | {r['area']:.6g} | {r['grid_area']:.6g} | {r['area_diff_rel']:+.2e} | "
+                   f"{r['components']} | {r['voids']} | {r['subproblems']} | {r['seconds']:.2f} | "
+                   f"{r['hausdorff_traced_to_grid'] / d:.2e} | {r['hausdorff_grid_to_traced'] / d:.2e} | "
+                   f"{'yes' if r['complete'] else 'NO: ' + '; '.join(r['missing'])[:120]} |")
+    out.append("")
+    out += [f"![{r['title']}]({r['figure']})" for r in classes if r.get("figure")]
+    return out + [""]
 
 
 if __name__ == "__main__":
