@@ -325,3 +325,26 @@ def test_marching_squares_saddle(centre, n_loops):
     ring[1:4, 1:4] = True
     ring[2, 2] = False
     assert len(_march(ring, lambda j, i: True)) == 2
+
+
+# ----------------------------------------------------------- workspace classes
+@pytest.mark.parametrize("name, rng", [("haug_tight", (-0.1, 0.05)), ("merlet_M3_centroid", (0.5, 0.9))])
+def test_class_membership_against_dense_phi(name, rng):
+    """total = every phi of the range feasible, inclusive = some phi, by 4001 samples of the range:
+    the exact test never contradicts the samples in the safe direction (total implies all samples
+    feasible, any sample feasible implies inclusive), and disagrees otherwise only at a few points
+    where the feasible (or infeasible) phi set is thinner than a sample spacing."""
+    from casws.grid import class_membership, feasible_at
+    m = model(name)
+    lo, hi, ylo, yhi = default_bbox(m)
+    rs = np.random.default_rng(6)
+    x, y = rs.uniform(lo, hi, 3000), rs.uniform(ylo, yhi, 3000)
+    ph = np.linspace(rng[0], rng[1], 4001)
+    dense = feasible_at(m, x[:, None], y[:, None], ph[None, :])
+    total = class_membership(m, x, y, "total", phi_range=rng)
+    inclusive = class_membership(m, x, y, "inclusive", phi_range=rng)
+    assert np.all(~total | dense.all(axis=1)) and np.all(~dense.any(axis=1) | inclusive)
+    assert (dense.all(axis=1) & ~total).sum() <= 3 and (inclusive & ~dense.any(axis=1)).sum() <= 3
+    assert 0 < total.sum() < inclusive.sum() < membership(m, x, y).sum() + 1
+    c = class_membership(m, x, y, "constant", phi=0.5 * (rng[0] + rng[1]))
+    assert np.all(~total | c) and np.all(~c | inclusive)

@@ -223,3 +223,22 @@ def test_cli_constant_and_grid(tmp_path, capsys):
         assert (tmp_path / f"{method}.png").read_bytes()[:4] == b"\x89PNG"
     assert "workspace: constant, phi = -5 deg" in capsys.readouterr().out
     assert docs["chord"]["area"] == pytest.approx(docs["grid"]["area"], rel=AREA_TOL)
+
+
+def test_report_class_rows(tmp_path):
+    """The report's classes for haug_standard: PHI* = 0 (its largest constant-orientation workspace),
+    +-10 degrees, each class within 0.5% of its grid, dextrous listed as proven empty."""
+    from casws import report
+    rows = report.class_rows(MODELS / "haug_standard.yaml", grid_n=150, fig_dir=tmp_path)
+    by = {r["workspace"]: r for r in rows}
+    assert list(by) == ["constant", "inclusive", "total", "dextrous"]
+    assert by["constant"]["orientation"] == {"phi": 0.0}
+    assert by["total"]["orientation"]["phi_range"] == pytest.approx([D(-10), D(10)], abs=1e-12)
+    for kind in ("constant", "inclusive", "total"):
+        r = by[kind]
+        assert r["complete"] and abs(r["area_diff_rel"]) < AREA_TOL and r["grid_area"] > 0
+        assert (tmp_path / r["figure"]).read_bytes()[:4] == b"\x89PNG"
+    assert by["dextrous"]["area"] == 0 and by["dextrous"]["grid_area"] == 0 and "leg l1" in by["dextrous"]["empty"]
+    md = "\n".join(report._class_lines(rows))
+    assert "| total, phi in [-10, 10] deg |" in md and "empty: leg l1" in md
+    assert report.class_rows(MODELS / "two_leg_L3.yaml") == []
