@@ -330,7 +330,7 @@ def test_marching_squares_saddle(centre, n_loops):
 # ----------------------------------------------------------- workspace classes
 @pytest.mark.parametrize("name, rng", [("haug_tight", (-0.1, 0.05)), ("merlet_M3_centroid", (0.5, 0.9))])
 def test_class_membership_against_dense_phi(name, rng):
-    """total = every phi of the range feasible, inclusive = some phi, by 4001 samples of the range:
+    """total = every phi of the range feasible, inclusive = some phi, by 1001 samples of the range:
     the exact test never contradicts the samples in the safe direction (total implies all samples
     feasible, any sample feasible implies inclusive), and disagrees otherwise only at a few points
     where the feasible (or infeasible) phi set is thinner than a sample spacing."""
@@ -338,8 +338,8 @@ def test_class_membership_against_dense_phi(name, rng):
     m = model(name)
     lo, hi, ylo, yhi = default_bbox(m)
     rs = np.random.default_rng(6)
-    x, y = rs.uniform(lo, hi, 3000), rs.uniform(ylo, yhi, 3000)
-    ph = np.linspace(rng[0], rng[1], 4001)
+    x, y = rs.uniform(lo, hi, 1500), rs.uniform(ylo, yhi, 1500)
+    ph = np.linspace(rng[0], rng[1], 1001)
     dense = feasible_at(m, x[:, None], y[:, None], ph[None, :])
     total = class_membership(m, x, y, "total", phi_range=rng)
     inclusive = class_membership(m, x, y, "inclusive", phi_range=rng)

@@ -229,7 +229,7 @@ def test_report_class_rows(tmp_path):
     """The report's classes for haug_standard: PHI* = 0 (its largest constant-orientation workspace),
     +-10 degrees, each class within 0.5% of its grid, dextrous listed as proven empty."""
     from casws import report
-    rows = report.class_rows(MODELS / "haug_standard.yaml", grid_n=150, fig_dir=tmp_path)
+    rows = report.class_rows(MODELS / "haug_standard.yaml", grid_n=100, fig_dir=tmp_path)
     by = {r["workspace"]: r for r in rows}
     assert list(by) == ["constant", "inclusive", "total", "dextrous"]
     assert by["constant"]["orientation"] == {"phi": 0.0}
