@@ -86,7 +86,15 @@ class Vary:
 
 # ----------------------------------------------------------------- keys
 def _numeric(value) -> bool:
-    return isinstance(value, (int, float, str)) and not isinstance(value, bool)
+    """A YAML number or a number expression of the model syntax (``sqrt(2)``, ``-90deg``)."""
+    from .expr import ExprError, parse_number
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        return False
+    try:
+        parse_number(value)
+    except ExprError:
+        return False
+    return True
 
 
 def _raw_path(data, key):
@@ -192,13 +200,15 @@ def parse_vary(text, data, source="<dict>") -> Vary:
         raise ModelError(src, key, f"not a numeric parameter of the model; vary {_KEY_HINT}")
     try:
         nominal = parse_number(_leaf(data, path))
-    except ExprError as exc:
+    except (ExprError, TypeError) as exc:
         raise ModelError(src, key, f"the model's value is not a number ({exc})") from None
     if not specs or specs == [""]:
         raise ModelError(src, key, "no values given")
     values, labels = [], []
     for spec in specs:
-        if _numeric(spec) and not isinstance(spec, str):
+        if spec == "":
+            raise ModelError(src, key, "empty value in the list")
+        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
             value, spec = float(spec), f"={spec}"
         elif spec == "0":
             value = nominal
@@ -666,11 +676,17 @@ def _main(argv=None) -> int:
     from .expr import ExprError, parse_number
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(_protect_negative(argv, {"--phi": 1, "--phi-range": 2}))
-    try:
-        phi = None if args.phi is None else parse_number(args.phi)
-        phi_range = None if args.phi_range is None else tuple(parse_number(t) for t in args.phi_range)
-    except ExprError as exc:
-        return cli_error(f"{'--phi' if args.phi_range is None else '--phi/--phi-range'}: not an angle ({exc})")
+    angles = {}
+    for opt, texts in (("--phi", [args.phi]), ("--phi-range", args.phi_range or [])):
+        for text in texts:
+            if text is None:
+                continue
+            try:
+                angles.setdefault(opt, []).append(parse_number(text))
+            except ExprError as exc:
+                return cli_error(f"{opt}: not an angle: {text.strip()!r} ({exc})")
+    phi = angles["--phi"][0] if "--phi" in angles else None
+    phi_range = tuple(angles["--phi-range"]) if "--phi-range" in angles else None
     if phi_range is not None and not phi_range[0] < phi_range[1]:
         return cli_error(f"--phi-range: MIN must be less than MAX, got {args.phi_range[0]} {args.phi_range[1]}")
     if args.chord_length is not None and not args.chord_length > 0:
