@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["ModelError", "cli_error", "ArgumentParser", "one_line_warnings"]
+__all__ = ["ModelError", "cli_error", "ArgumentParser", "one_line_warnings", "protect_negative_values"]
 
 
 class ModelError(ValueError):
@@ -33,6 +33,31 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message):
         sys.exit(cli_error(f"{self.prog}: {message}"))
+
+
+def protect_negative_values(argv, options) -> list:
+    """Keep negative number expressions after the given options values, not options.
+
+    argparse takes ``-30deg``, ``-pi/6`` or ``-sqrt(2)`` for an option (only plain negative
+    numbers pass); a leading space keeps such an expression a value (parse_number ignores it).
+
+    Parameters
+    ----------
+    argv : sequence of str
+    options : dict
+        Option -> number of values it takes (``{"--phi": 1, "--phi-range": 2}``).
+    """
+    from .expr import ExprError, parse_number
+    argv = list(argv)
+    for i, arg in enumerate(argv):
+        for j in range(i + 1, min(i + 1 + options.get(arg, 0), len(argv))):
+            if argv[j].startswith("-"):
+                try:
+                    parse_number(argv[j])
+                except ExprError:
+                    continue
+                argv[j] = " " + argv[j]
+    return argv
 
 
 class one_line_warnings:

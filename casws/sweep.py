@@ -42,7 +42,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 
 __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
 
@@ -649,23 +649,6 @@ def _parser():
     return ap
 
 
-def _protect_negative(argv, options) -> list:
-    """argparse takes ``-30deg`` or ``-pi/6`` after ``--phi`` for an option (only plain negative numbers
-    pass); a leading space keeps such a number expression a value (parse_number ignores it).
-    ``options`` maps an option to its number of values."""
-    from .expr import ExprError, parse_number
-    argv = list(argv)
-    for i, arg in enumerate(argv):
-        for j in range(i + 1, min(i + 1 + options.get(arg, 0), len(argv))):
-            if argv[j].startswith("-"):
-                try:
-                    parse_number(argv[j])
-                except ExprError:
-                    continue
-                argv[j] = " " + argv[j]
-    return argv
-
-
 def main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 every design complete, 1 not, 2 bad input)."""
     with one_line_warnings():
@@ -675,7 +658,7 @@ def main(argv=None) -> int:
 def _main(argv=None) -> int:
     from .expr import ExprError, parse_number
     argv = sys.argv[1:] if argv is None else argv
-    args = _parser().parse_args(_protect_negative(argv, {"--phi": 1, "--phi-range": 2}))
+    args = _parser().parse_args(protect_negative_values(argv, {"--phi": 1, "--phi-range": 2}))
     angles = {}
     for opt, texts in (("--phi", [args.phi]), ("--phi-range", args.phi_range or [])):
         for text in texts:

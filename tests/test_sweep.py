@@ -214,3 +214,10 @@ def test_dask_local_cluster(tmp_path):
     for row, f in zip(sw.rows, (0.75, 1.0, 1.25)):
         assert row["area"] == pytest.approx(annuli_area(2.25, 3.25 * f, 2.25, 3.75), rel=AREA_RTOL)
     assert len(_rows(tmp_path / "sweep.csv")[1]) == 3
+
+
+def test_negative_angles_stay_values():
+    from casws.errors import protect_negative_values
+    argv = ["m.yaml", "--phi", "-30deg", "--phi-range", "-pi/2", "-1", "--out", "-d", "--quiet"]
+    assert protect_negative_values(argv, {"--phi": 1, "--phi-range": 2}) == [
+        "m.yaml", "--phi", " -30deg", "--phi-range", " -pi/2", " -1", "--out", "-d", "--quiet"]
