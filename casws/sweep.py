@@ -39,7 +39,7 @@ import os
 import re
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
@@ -49,6 +49,7 @@ __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
 SCHEMA = "casws.sweep/1"
 WORKSPACES = ("maximal", "constant", "inclusive", "total", "dextrous")
 METHODS = ("chord", "ray")
+SOLVERS = ("lfopc", "ipopt")
 _SIDE = ("min", "max")
 _RAW_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 _KEY_HINT = ("a leg limit (l1.max), a joint limit (xi1.min, zeta2.max), phi.min/phi.max, a joint coordinate "
@@ -540,11 +541,18 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     """
     import yaml
     from .model import load_model, model_from_dict
-    from .tracing import trace_workspace
+    from .tracing import TraceOptions, trace_workspace
     if method not in METHODS:
         raise SweepError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
     if workspace not in WORKSPACES:
         raise SweepError(f"--workspace: must be one of {', '.join(WORKSPACES)}, got {workspace!r}")
+    if solver not in SOLVERS:
+        raise SweepError(f"--solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    known = ({f.name for f in fields(TraceOptions)} | set(inspect.signature(trace_workspace).parameters)) - {
+        "model", "method", "solver", "options", "workspace", "phi", "phi_range"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise SweepError(f"unknown trace option {unknown[0]!r} (known: {', '.join(sorted(known))})")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise SweepError(f"--workers: must be a positive integer, got {workers!r}")
     src = str(model)
@@ -587,7 +595,7 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         finished[0] += 1
         what = ", ".join(_describe(v.key, lab, x, 6) for v, lab, x in zip(varies, label_combos[index], values))
         status = (f"area {full['area']:.6g}, {full['components']} components, {full['voids']} voids"
-                  if full["complete"] else "FAILED: " + full["error"])
+                  if full["complete"] else ("FAILED: " if result is None else "") + full["error"])
         say(f"[casws sweep {finished[0]}/{len(combos)}] design {index}: {what}: {status} ({full['seconds']:.1f} s)")
 
     specs = []
@@ -634,7 +642,7 @@ def _parser():
     ap.add_argument("--phi-range", nargs=2, default=None, metavar=("MIN", "MAX"),
                     help="orientation range of the inclusive and total workspaces")
     ap.add_argument("--method", choices=METHODS, default="chord", help="tracing method (default chord)")
-    ap.add_argument("--solver", choices=("lfopc", "ipopt"), default="lfopc", help="NLP backend (default lfopc)")
+    ap.add_argument("--solver", choices=SOLVERS, default="lfopc", help="NLP backend (default lfopc)")
     ap.add_argument("--chord-length", type=float, default=None, metavar="L",
                     help="chord length of problem (b) for every design (default: each design's mean actuator "
                          "range / 20)")

@@ -16,7 +16,7 @@ import yaml
 from casws import sweep as sweep_cli
 from casws.errors import ModelError
 from casws.result import Workspace
-from casws.sweep import parse_vary, run_sweep
+from casws.sweep import SweepError, parse_vary, run_sweep
 
 from conftest import MODELS
 
@@ -158,6 +158,15 @@ def test_bad_input_one_line_exit_2(argv, what, tmp_path, capsys):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("casws: error: ") and what in lines[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_library_input_errors():
+    with pytest.raises(SweepError, match="unknown trace option 'k_maxx'"):
+        run_sweep(TWO_LEG, ["l1.max=0"], k_maxx=3)
+    with pytest.raises(SweepError, match="--solver: must be one of lfopc, ipopt"):
+        run_sweep(TWO_LEG, ["l1.max=0"], solver="snopt")
+    with pytest.raises(ModelError, match="two_leg_L1.yaml: --vary: give at least one KEY=VALUES"):
+        run_sweep(TWO_LEG, [])
 
 
 def test_bad_model_file_exit_2(tmp_path, capsys):
