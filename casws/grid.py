@@ -895,7 +895,8 @@ def _main(argv=None) -> int:
     [--phi-range MIN MAX]] [--out JSON] [--plot PNG]``."""
     import sys
     from .errors import ArgumentParser, ModelError, cli_error
-    from .model import load_model, protect_negative_numbers
+    from .errors import protect_negative_values
+    from .model import load_model
     from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
     ap = ArgumentParser(prog="python -m casws.grid",
@@ -911,7 +912,7 @@ def _main(argv=None) -> int:
     ap.add_argument("--plot", help="write a PNG of the workspace here")
     add_class_arguments(ap)
     argv = sys.argv[1:] if argv is None else argv
-    args = ap.parse_args(protect_negative_numbers(argv, CLASS_OPTIONS))
+    args = ap.parse_args(protect_negative_values(argv, CLASS_OPTIONS))
     if args.grid < 3:
         return cli_error("--grid: must be at least 3")
     try:

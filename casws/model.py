@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
 
 __all__ = ["Leg", "JointLimit", "Manipulator", "load_model", "model_from_dict", "main"]
@@ -648,28 +648,6 @@ class Manipulator:
 
 
 # ------------------------------------------------------------------ command line
-def protect_negative_numbers(argv, options) -> list:
-    """argparse takes ``-90deg``, ``-pi/2`` or ``-sqrt(2)`` after an option for options (only plain
-    negative numbers pass); a leading space keeps such number expressions positional
-    (parse_number ignores it).  ``options``: option name -> number of values it takes."""
-    argv = list(argv)
-    for i, arg in enumerate(argv):
-        if arg in options:
-            for j in range(i + 1, min(i + 1 + options[arg], len(argv))):
-                if argv[j].startswith("-"):
-                    try:
-                        parse_number(argv[j])
-                    except ExprError:
-                        continue
-                    argv[j] = " " + argv[j]
-    return argv
-
-
-def _protect_negative_pose(argv) -> list:
-    """:func:`protect_negative_numbers` for the three values of ``--pose``."""
-    return protect_negative_numbers(argv, {"--pose": 3})
-
-
 def main(argv=None) -> int:
     with one_line_warnings():
         return _main(argv)
@@ -682,7 +660,7 @@ def _main(argv=None) -> int:
     ap.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"),
                     help="print legs, margins, feasibility and det A at this pose as JSON "
                          "(PHI in radians, or with a trailing 'deg'; ignored without orientation)")
-    args = ap.parse_args(_protect_negative_pose(sys.argv[1:] if argv is None else argv))
+    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 3}))
     try:
         model = load_model(args.model)
         if args.pose is None:

@@ -43,11 +43,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
+from .workspaces import CLASS_OPTIONS, CLASSES, add_class_arguments, check_spec, class_arguments
 
 __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
 
 SCHEMA = "casws.sweep/1"
-WORKSPACES = ("maximal", "constant", "inclusive", "total", "dextrous")
 METHODS = ("chord", "ray")
 SOLVERS = ("lfopc", "ipopt")
 _SIDE = ("min", "max")
@@ -512,9 +512,8 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     method : {"chord", "ray"}
     solver : {"lfopc", "ipopt"}
     workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
-        With ``phi`` and ``phi_range``, forwarded to :func:`casws.trace_workspace`
-        (only when not the maximal defaults, so that a trace_workspace without
-        the workspace classes still serves maximal sweeps).
+        With ``phi`` and ``phi_range`` (radians), forwarded to
+        :func:`casws.trace_workspace` (checked by :func:`casws.workspaces.check_spec`).
     workers : int or None
         Local processes (default min(CPUs, designs)); 1 runs in this process.
         With ``dask="local"``, the LocalCluster's worker processes.
@@ -544,8 +543,8 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     from .tracing import TraceOptions, trace_workspace
     if method not in METHODS:
         raise SweepError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
-    if workspace not in WORKSPACES:
-        raise SweepError(f"--workspace: must be one of {', '.join(WORKSPACES)}, got {workspace!r}")
+    if workspace not in CLASSES:
+        raise SweepError(f"--workspace: must be one of {', '.join(CLASSES)}, got {workspace!r}")
     if solver not in SOLVERS:
         raise SweepError(f"--solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
     known = ({f.name for f in fields(TraceOptions)} | set(inspect.signature(trace_workspace).parameters)) - {
@@ -569,12 +568,13 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         if a.path == b.path:
             raise ModelError(src, b.key, f"varied twice (also as {a.key})")
 
+    try:
+        workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
     trace = dict(options)
-    if workspace != "maximal" or phi is not None or phi_range is not None:
-        if "workspace" not in inspect.signature(trace_workspace).parameters:
-            raise SweepError(f"--workspace: this casws traces only the maximal workspace "
-                             f"(trace_workspace has no workspace keyword), got {workspace!r}")
-        trace.update(workspace=workspace, phi=phi, phi_range=None if phi_range is None else tuple(phi_range))
+    if workspace != "maximal":
+        trace.update(workspace=workspace, phi=phi, phi_range=phi_range)
 
     sweep = Sweep(model=base_model.name, source=src, method=method, solver=solver, workspace=workspace,
                   varies=varies, options={"phi": phi, "phi_range": None if phi_range is None else list(phi_range),
@@ -636,11 +636,7 @@ def _parser():
     ap.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES", required=True,
                     help="a varied parameter and its values, e.g. l1.max=-25%%,0,+25%% (relative), "
                          "base.B.x==3.5,=4 (absolute); repeat for a product of designs")
-    ap.add_argument("--workspace", choices=WORKSPACES, default="maximal", help="workspace class (default maximal)")
-    ap.add_argument("--phi", default=None, metavar="PHI", help="orientation of the constant workspace "
-                                                               "(radians, or degrees with a trailing deg)")
-    ap.add_argument("--phi-range", nargs=2, default=None, metavar=("MIN", "MAX"),
-                    help="orientation range of the inclusive and total workspaces")
+    add_class_arguments(ap)
     ap.add_argument("--method", choices=METHODS, default="chord", help="tracing method (default chord)")
     ap.add_argument("--solver", choices=SOLVERS, default="lfopc", help="NLP backend (default lfopc)")
     ap.add_argument("--chord-length", type=float, default=None, metavar="L",
@@ -664,28 +660,18 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
-    from .expr import ExprError, parse_number
     argv = sys.argv[1:] if argv is None else argv
-    args = _parser().parse_args(protect_negative_values(argv, {"--phi": 1, "--phi-range": 2}))
-    angles = {}
-    for opt, texts in (("--phi", [args.phi]), ("--phi-range", args.phi_range or [])):
-        for text in texts:
-            if text is None:
-                continue
-            try:
-                angles.setdefault(opt, []).append(parse_number(text))
-            except ExprError as exc:
-                return cli_error(f"{opt}: not an angle: {text.strip()!r} ({exc})")
-    phi = angles["--phi"][0] if "--phi" in angles else None
-    phi_range = tuple(angles["--phi-range"]) if "--phi-range" in angles else None
-    if phi_range is not None and not phi_range[0] < phi_range[1]:
-        return cli_error(f"--phi-range: MIN must be less than MAX, got {args.phi_range[0]} {args.phi_range[1]}")
+    args = _parser().parse_args(protect_negative_values(argv, CLASS_OPTIONS))
+    try:
+        workspace, phi, phi_range = class_arguments(args)
+    except ValueError as exc:
+        return cli_error(exc)
     if args.chord_length is not None and not args.chord_length > 0:
         return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
     if not 0 < args.ray_step <= 90:
         return cli_error(f"--ray-step: must be in (0, 90] degrees, got {args.ray_step}")
     try:
-        sweep = run_sweep(args.model, args.vary, method=args.method, solver=args.solver, workspace=args.workspace,
+        sweep = run_sweep(args.model, args.vary, method=args.method, solver=args.solver, workspace=workspace,
                           phi=phi, phi_range=phi_range, workers=args.workers, dask=args.dask, out=args.out,
                           progress=not args.quiet, chord_length=args.chord_length, ray_step=args.ray_step)
     except (ModelError, SweepError) as exc:

@@ -12,8 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
-from .model import protect_negative_numbers
+from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"
@@ -49,7 +48,7 @@ def main(argv=None) -> int:
 def _main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 complete, 1 incomplete, 2 bad input)."""
     argv = sys.argv[1:] if argv is None else argv
-    args = _parser().parse_args(protect_negative_numbers(argv, CLASS_OPTIONS))
+    args = _parser().parse_args(protect_negative_values(argv, CLASS_OPTIONS))
     from .model import load_model
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)

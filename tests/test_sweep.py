@@ -4,7 +4,6 @@ workspace, failed designs as rows, key and value parsing, one-line CLI errors, a
 from __future__ import annotations
 
 import csv
-import inspect
 import itertools
 import json
 import math
@@ -143,8 +142,8 @@ def test_parse_vary_keys_and_values():
     (["--vary", "phi.max=0"], "phi.max: the model gives no orientation limits"),
     (["--vary", "name=0"], "name: not a numeric parameter"),
     (["--vary", "l1.max=0", "--workers", "0"], "--workers: must be a positive integer, got 0"),
-    (["--vary", "l1.max=0", "--phi-range", "1", "0"], "--phi-range: MIN must be less than MAX"),
-    (["--vary", "l1.max=0", "--phi", "x/2"], "--phi: not an angle: 'x/2'"),
+    (["--vary", "l1.max=0", "--workspace", "total", "--phi-range", "1", "0"], "--phi-range: MIN must be less than MAX"),
+    (["--vary", "l1.max=0", "--workspace", "constant", "--phi", "x/2"], "--phi: must be an angle (radians, or with a trailing 'deg'), got 'x/2'"),
     (["--vary", "l1.max=0", "--method", "grid"], "--method: invalid choice"),
     ([], "the following arguments are required: --vary"),
 ])
@@ -185,24 +184,26 @@ def test_more_than_two_keys_no_figure(tmp_path, capsys):
     assert json.loads((tmp_path / "sweep.json").read_text())["figure"] is None
 
 
-_HAS_CLASSES = "workspace" in inspect.signature(__import__("casws").trace_workspace).parameters
-
-
-@pytest.mark.skipif(not _HAS_CLASSES, reason="trace_workspace has no workspace keyword yet (workspace classes "
-                                              "of issue 6 not merged): only maximal sweeps can run")
 def test_workspace_class_forwarded(tmp_path):
+    """The constant-orientation class reaches every design: the nominal design's area is the
+    exact grid's (0.5%), the enlarged leg gives no less, and each lies in its maximal workspace."""
+    from casws.grid import grid_workspace
+    from casws.model import load_model
     maximal = run_sweep(MODELS / "haug_standard.yaml", ["l1.max=0,+25%"], workers=1)
     const = run_sweep(MODELS / "haug_standard.yaml", ["l1.max=0,+25%"], workers=1, workspace="constant", phi=0.0)
     assert const.complete and maximal.complete
     for m, c, res in zip(maximal.rows, const.rows, const.results):
-        assert res["workspace"] == "constant"
+        assert res["workspace"] == "constant" and res["orientation"] == {"phi": 0.0}
         assert 0 < c["area"] <= m["area"] * (1 + 1e-3)      # the constant-orientation workspace lies in the maximal
+    ref = grid_workspace(load_model(MODELS / "haug_standard.yaml"), n=200, bbox="tight", workspace="constant",
+                         phi=0.0)
+    assert const.rows[0]["area"] == pytest.approx(ref.area, rel=5e-3)
+    assert const.rows[1]["area"] >= const.rows[0]["area"] * (1 - 1e-3)
 
 
-@pytest.mark.skipif(_HAS_CLASSES, reason="trace_workspace accepts workspace classes")
-def test_workspace_class_refused_without_support(capsys):
-    assert sweep_cli.main([str(TWO_LEG), "--vary", "l1.max=0", "--workspace", "constant", "--phi", "-30deg"]) == 2
-    assert "--workspace: this casws traces only the maximal workspace" in capsys.readouterr().err
+def test_workspace_class_errors_exit_2(capsys):
+    assert sweep_cli.main([str(TWO_LEG), "--vary", "l1.max=0", "--workspace", "constant"]) == 2
+    assert capsys.readouterr().err.strip() == "casws: error: --phi: is required for the constant workspace"
 
 
 def test_dask_missing_extra_exit_2(monkeypatch, tmp_path, capsys):
