@@ -168,6 +168,7 @@ class _Pt:
     bif: bool = False
     label: str | None = None
     pi: bool = False
+    switched: bool = False    # chord step moved to an earlier feasible point by the arc check
 
 
 class Tracer:
@@ -471,6 +472,7 @@ class Tracer:
             if not (r.success and r.f < best[1] - 1e-9):
                 break
             best = (self._point_of(pt, r, direction), r.f)
+            best[0].switched = True
         return best[0]
 
     # ------------------------------------------------------------ chord loop
@@ -512,6 +514,10 @@ class Tracer:
                 pts = res
                 jumped = True
                 continue
+            if new.switched and len(pts) >= 2:
+                # The first feasible point lies on another path: the two paths cross at a P-I
+                # point (4.2.6) that may lie behind cur, less than the check depth inside.
+                pts = self._pi_behind(pts, new)
             if len(pts) > 2:
                 d0 = float(np.hypot(*(new.u - pts[0].u)))
                 d1 = float(np.hypot(*(new.u - pts[1].u)))
@@ -564,6 +570,34 @@ class Tracer:
         pi_pt = _Pt(xpt, wpi, act, pts[j].s1, pi=True)
         # The backward branch reversed; outward vectors stay outward in either direction.
         return pts[:j + 1] + [pi_pt] + list(reversed(back))
+
+    def _pi_behind(self, pts, new: _Pt):
+        """After a path switch onto ``new``: the P-I point where the last point's path crosses
+        new's, by :func:`~casws.problems.pi_point_problem`.  Points past it (inside the
+        workspace) are dropped and the P-I point is appended; ``pts`` unchanged if none."""
+        cur = pts[-1]
+        need = self.m.dof - 1
+        if not self.m.has_w or len(cur.active) < need or len(new.active) < need:
+            return pts
+        pp = pi_point_problem(self.m, tuple(cur.active[:need]), tuple(new.active[:need]))
+        r = self.solve(pp, np.concatenate([0.5 * (cur.u + new.u) / self.L, [cur.w, new.w]]), pp.pack(), "pi_point")
+        if not r.success or r.f > 1e-14:
+            return pts
+        u, w1, w2 = pp.decode_u(r.x), float(r.x[2]), float(r.x[3])
+        if abs(math.remainder(w1 - w2, 2 * math.pi)) < 1e-3:
+            return pts                                    # one configuration: no P-I point
+        if min(self.min_margins(np.vstack([u, u]), [w1, w2])) < -1e-7:
+            return pts
+        # the segment of the path (the last few chords, or cur -> new) nearest the P-I point
+        poly = [p.u for p in pts[-4:]] + [new.u]
+        d = [float(_dist_to_polyline(u[None], np.array(poly[j:j + 2]), closed=False)[0])
+             for j in range(len(poly) - 1)]
+        j = int(np.argmin(d))
+        if d[j] > 0.25 * self.l:
+            return pts
+        keep = len(pts) - (len(poly) - 2) + j             # points up to the segment's start
+        act = tuple(sorted(set(cur.active) | set(new.active)))
+        return pts[:keep] + [_Pt(u, w1, act, pts[keep - 1].s1, pi=True)]
 
     def _refine_pi(self, xpt, a: _Pt, b: _Pt):
         """The P-I point from the crossing of two chord polylines, refined by the least
