@@ -182,6 +182,8 @@ class Tracer:
         self.l = float(opts.chord_length) if opts.chord_length else self.L / 20.0   # (4.2.4)
         if not self.l > 0:
             raise ValueError("chord length must be positive")
+        self._lmin = self.l            # the shortest chord used (local re-traces halve it)
+        self._chord_overrides = {}     # solver options for problem (b) in local re-traces
         sopts = dict(opts.solver_options)
         self.solver = get_solver(solver, **sopts)
         self.ray = ray_problem(model)
@@ -210,8 +212,8 @@ class Tracer:
         if self.opts.progress:
             print(f"[casws {time.perf_counter() - self.t0:6.2f}s] {msg}", file=sys.stderr, flush=True)
 
-    def solve(self, problem, x0, p, kind=None):
-        r = self.solver.solve(problem, x0, p)
+    def solve(self, problem, x0, p, kind=None, overrides=None):
+        r = self.solver.solve(problem, x0, p, **overrides) if overrides else self.solver.solve(problem, x0, p)
         if self.opts.record is not None:
             self.opts.record.append((kind or problem.kind, problem, np.array(x0, float), np.array(p, float), r))
         self.n_sub += 1
@@ -406,12 +408,12 @@ class Tracer:
         p0 = self.chord.pack(ub=pt.u, s1=pt.s1, l=self.l, direction=direction, phi_sign=0.0)
         if phi_sign:
             p1 = self.chord.pack(ub=pt.u, s1=pt.s1, l=self.l, direction=direction, phi_sign=phi_sign)
-            r = self.solve(self.chord, x0, p1, "chord")
+            r = self.solve(self.chord, x0, p1, "chord", self._chord_overrides)
             if r.success:
-                r2 = self.solve(self.chord, r.x, p0, "chord")
+                r2 = self.solve(self.chord, r.x, p0, "chord", self._chord_overrides)
                 return r2 if r2.success else r2
             return r
-        return self.solve(self.chord, x0, p0, "chord")
+        return self.solve(self.chord, x0, p0, "chord", self._chord_overrides)
 
     def _point_of(self, pt: _Pt, r, direction):
         u, w = self.uw_of(r.x)
@@ -476,12 +478,14 @@ class Tracer:
         return best[0]
 
     # ------------------------------------------------------------ chord loop
-    def chord_loop(self, start: _Pt, direction=1.0, phi_sign=0.0, stop=None, max_steps=None):
+    def chord_loop(self, start: _Pt, direction=1.0, phi_sign=0.0, stop=None, max_steps=None, end=None):
         """Chord-trace from ``start`` (4.2.9).
 
         Forward mode (``stop`` None): until closure (4.11) or K_max, handling P-I
-        points by :meth:`_jump`.  Backward mode: until the segment just traced
-        crosses the polyline ``stop``; returns the crossing too.
+        points by :meth:`_jump`; with ``end`` (a point on the boundary ahead), until
+        a point within l of it instead of closure (a local re-trace; ``closed``
+        then says that ``end`` was reached).  Backward mode: until the segment just
+        traced crosses the polyline ``stop``; returns the crossing too.
 
         Returns
         -------
@@ -518,7 +522,13 @@ class Tracer:
                 # The first feasible point lies on another path: the two paths cross at a P-I
                 # point (4.2.6) that may lie behind cur, less than the check depth inside.
                 pts = self._pi_behind(pts, new)
-            if len(pts) > 2:
+            if end is not None:
+                if float(np.hypot(*(new.u - end))) <= l:
+                    # not past the end point, nor so near it that the last chord is a sliver
+                    if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
+                        pts.append(new)
+                    return pts, True, None
+            elif len(pts) > 2:
                 d0 = float(np.hypot(*(new.u - pts[0].u)))
                 d1 = float(np.hypot(*(new.u - pts[1].u)))
                 close = (d0 <= l and d1 <= l) or (jumped and d0 <= l)    # termination (4.11)
@@ -924,6 +934,9 @@ class Tracer:
                 comp += 1
         # voids from infeasible samples inside the traced regions
         self._voids_from_samples(samples[~feas], loops)
+        loops = [(c, k, self.insert_bifurcations(pts) if (closed or len(pts) > 3) else pts, closed)
+                 for c, k, pts, closed in loops]
+        self._refine_loops(loops)
         ws = self._assemble(loops)
         bad = self._segment_check(ws)
         if bad:
@@ -941,53 +954,267 @@ class Tracer:
         return ws
 
     def _segment_check(self, ws):
-        """Check that each boundary segment follows the boundary.
+        """Check that each boundary segment of the result follows the boundary.
 
-        At the middle of each segment, a point a little inside (left of the
-        segment, a quarter of its length) must be reachable and a point as far
-        outside must not.  A segment across a missed section (a pocket the
-        trace jumped over, a bulge it cut off) fails one of the two tests.
+        Segments shorter than a quarter of the shortest chord used are not
+        checked (near corners the inserted bifurcation points make short ones).
+        Returns the bad segments as (a, b) pairs.
         """
         bad = []
         for lp in ws.loops:
+            if len(lp.xy) < 3 or not lp.closed:
+                continue
+            phis = [p.phi for p in lp.points] if self.m.has_w else None
             xy = lp.xy
-            n = len(xy)
-            if n < 3 or not lp.closed:
-                continue
-            a, b = xy, np.roll(xy, -1, axis=0)
-            d = b - a
-            ln = np.hypot(d[:, 0], d[:, 1])
-            sel = np.flatnonzero(ln > 0.25 * self.l)
-            if len(sel) == 0:
-                continue
-            nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]     # left normal: inside
-            mid = 0.5 * (a[sel] + b[sel])
-            off = 0.25 * ln[sel, None]
-            inner, _ = self.best_phi(mid + off * nrm)
-            outer, _ = self.best_phi(mid - off * nrm)
-            for k in np.flatnonzero((inner < 0) | (outer >= 0)):
-                i = sel[k]
-                # Refine the doubtful ones with the full orientation search, at a quarter and at
-                # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
-                # segment one offset may cross the boundary; a missed section fails both.
-                hint = None
-                if self.m.has_w:
-                    pa, pb = lp.points[i].phi, lp.points[(i + 1) % n].phi
-                    hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
-                ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
-                outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
-                if not any(ins) or all(outs):
-                    # A loop that passes through a pinch (two parts of the workspace touching at
-                    # a point, e.g. tangent leg circles) runs by this segment a second time there.
-                    others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-                    if len(others):
-                        pa, pd = a[others], d[others]
-                        t = np.clip(((mid[k] - pa) * pd).sum(axis=1) / np.maximum((pd ** 2).sum(axis=1), 1e-300),
-                                    0.0, 1.0)
-                        if np.hypot(*(mid[k] - pa - t[:, None] * pd).T).min() <= 0.1 * ln[i]:
-                            continue
-                    bad.append((a[i], b[i]))
+            bad += [(xy[i], xy[(i + 1) % len(xy)]) for i in self._bad_segments(xy, phis, 0.25 * self._lmin)]
         return bad
+
+    def _bad_segments(self, xy, phis, lmin, idx=None):
+        """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.
+
+        At the middle of each segment longer than ``lmin`` (only those in
+        ``idx``, if given), a point a little inside (left of the segment, a
+        quarter of its length) must be reachable and a point as far outside
+        must not.  A segment across a missed section (a pocket the trace jumped
+        over, a bulge it cut off) fails one of the two tests.
+        """
+        xy = np.asarray(xy, float)
+        n = len(xy)
+        a, b = xy, np.roll(xy, -1, axis=0)
+        d = b - a
+        ln = np.hypot(d[:, 0], d[:, 1])
+        sel = np.flatnonzero(ln > lmin)
+        if idx is not None:
+            sel = np.intersect1d(sel, np.asarray(idx, int) % n)
+        if len(sel) == 0:
+            return []
+        nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]     # left normal: inside
+        mid = 0.5 * (a[sel] + b[sel])
+        off = 0.25 * ln[sel, None]
+        inner, _ = self.best_phi(mid + off * nrm)
+        outer, _ = self.best_phi(mid - off * nrm)
+        bad = []
+        for k in np.flatnonzero((inner < 0) | (outer >= 0)):
+            i = sel[k]
+            # Refine the doubtful ones with the full orientation search, at a quarter and at
+            # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
+            # segment one offset may cross the boundary; a missed section fails both.
+            hint = None
+            if phis is not None:
+                pa, pb = phis[i], phis[(i + 1) % n]
+                hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
+            ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
+            outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
+            if not any(ins) or all(outs):
+                # A loop that passes through a pinch (two parts of the workspace touching at
+                # a point, e.g. tangent leg circles) runs by this segment a second time there.
+                others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
+                if len(others):
+                    pa, pd = a[others], d[others]
+                    t = np.clip(((mid[k] - pa) * pd).sum(axis=1) / np.maximum((pd ** 2).sum(axis=1), 1e-300),
+                                0.0, 1.0)
+                    if np.hypot(*(mid[k] - pa - t[:, None] * pd).T).min() <= 0.1 * ln[i]:
+                        continue
+                bad.append(int(i))
+        return bad
+
+    # ------------------------------------------------------- local refinement
+    #: Most halvings of the chord length in a local re-trace: down to l / 64.
+    REFINE_HALVINGS = 6
+
+    def _refine_loops(self, loops):
+        """Re-trace with shorter chords where the chord l is too long for the boundary, in place.
+
+        The thesis notes (4.2.4) that too long a chord misses whole sections of
+        the boundary.  Two signs of it are handled locally, by re-tracing the
+        stretch between two traced points with the chord halved (l/2, l/4, ...,
+        at most ``REFINE_HALVINGS`` times) until the new stretch is acceptable,
+        and splicing it in:
+
+        * outer-boundary chords closer to a void than twice their length (a
+          slit narrower than a chord, jumped over, makes a part of the outer
+          boundary look like a void).  Accepted when the stretch either keeps
+          two chords from the void (a true void) or runs once around it (the
+          "void" is then dropped); still unresolved at l / 64, it is reported
+          missing;
+        * a segment that fails the segment check (it jumps over a pocket or
+          cuts off a bulge).
+
+        A re-traced stretch is accepted only if it passes the segment check
+        and does not cross the rest of its loop.  Bifurcation points are
+        inserted (again) on the loops that changed.
+        """
+        for kind in ("outer", "void"):
+            for k in range(len(loops)):
+                if k >= len(loops) or loops[k][1] != kind or not loops[k][3] or len(loops[k][2]) < 3:
+                    continue
+                changed = self._clear_voids(loops, k) if kind == "outer" else False
+                comp, knd, pts, closed = loops[k]
+                phis = [p.w for p in pts] if self.m.has_w else None
+                for i in sorted(self._bad_segments(np.array([p.u for p in pts]), phis, 0.25 * self.l), reverse=True):
+                    res = self._retrace(pts, i, i + 1)
+                    if res is not None:
+                        pts, changed = res[0], True
+                if changed:
+                    loops[k] = (comp, knd, self.insert_bifurcations(pts), closed)
+
+    def _trace_between(self, a: _Pt, b: _Pt, l, budget):
+        """The points strictly between boundary points a and b, chord-traced with chord l
+        (counter-clockwise, at most ``budget`` steps); None if b is not reached."""
+        l0, nmiss = self.l, len(self.missing)
+        self.l = l
+        if self.solver.name == "lfopc":
+            # LFOPC scales f by DELTA / |grad f| = (l/L)^2 (times a constant), and its gradient
+            # test is absolute: with a shorter chord it stops short on a path where phi moves
+            # much for little omega.  Its tolerance follows that scale.
+            self._chord_overrides = {"eps_g": self.solver.opts["eps_g"] * (l / l0) ** 2}
+        try:
+            steps = min(self.opts.k_max, int(budget / l) + 100)
+            sub, reached, _ = self.chord_loop(replace(a), 1.0, 0.0, max_steps=steps, end=b.u)
+        finally:
+            self.l = l0
+            self._chord_overrides = {}
+            del self.missing[nmiss:]          # a failed attempt is not a result: the checks decide
+        return sub[1:] if reached else None
+
+    def _retrace(self, pts, i0, i1, accept=None):
+        """Re-trace the stretch of a closed loop between pts[i0] and pts[i1] (indices taken
+        modulo the length, i0 < i1) with chords l/2, l/4, ...
+
+        Returns ``(new_pts, lh)`` for the first chord lh whose stretch passes the
+        segment check, does not cross the rest of the loop and satisfies
+        ``accept(new_pts, stretch_indices, lh)``; None if none does.  The new
+        loop may start elsewhere than ``pts`` (a stretch through the start is
+        rotated first).
+        """
+        n = len(pts)
+        if i1 >= n:                                    # rotate so that the stretch does not wrap
+            pts = pts[i0:] + pts[:i0]
+            i0, i1 = 0, i1 - i0
+        a, b = pts[i0], pts[i1 % n]
+        xy = np.array([p.u for p in pts] + [pts[0].u])
+        budget = 2.0 * float(np.hypot(*np.diff(xy, axis=0).T).sum())     # twice the perimeter
+        for h in range(1, self.REFINE_HALVINGS + 1):
+            lh = self.l / 2 ** h
+            sub = self._trace_between(a, b, lh, budget)
+            if sub is None:
+                continue
+            cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
+            idx = np.arange(i0, i0 + len(sub) + 1)
+            cxy = np.array([p.u for p in cand])
+            phis = [p.w for p in cand] if self.m.has_w else None
+            if self._bad_segments(cxy, phis, 0.25 * lh, idx=idx) or self._self_crossing(cxy, idx):
+                continue
+            if accept is not None and not accept(cand, idx, lh):
+                continue
+            self.log(f"  boundary from ({a.u[0]:.4g}, {a.u[1]:.4g}) to ({b.u[0]:.4g}, {b.u[1]:.4g}) re-traced "
+                     f"with l = {lh:.4g}: {len(sub)} points")
+            self._lmin = min(self._lmin, lh)
+            return cand, lh
+        return None
+
+    @staticmethod
+    def _self_crossing(xy, idx):
+        """True if a segment xy[i] -> xy[i+1] (i in idx) of a closed loop crosses a
+        non-adjacent segment of the loop."""
+        n = len(xy)
+        a, b = xy, np.roll(xy, -1, axis=0)
+        for i in np.asarray(idx, int) % n:
+            j = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
+            p, r = a[i], b[i] - a[i]
+            q, s = a[j], b[j] - a[j]
+            den = r[0] * s[:, 1] - r[1] * s[:, 0]
+            ok = np.abs(den) > 1e-300
+            w = q - p
+            t = np.where(ok, (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / np.where(ok, den, 1.0), -1.0)
+            v = np.where(ok, (w[:, 0] * r[1] - w[:, 1] * r[0]) / np.where(ok, den, 1.0), -1.0)
+            if np.any(ok & (t > 1e-9) & (t < 1 - 1e-9) & (v > 1e-9) & (v < 1 - 1e-9)):
+                return True
+        return False
+
+    def _clearance(self, xy, idx, voids):
+        """Distance of each segment xy[i] -> xy[i+1] (i in idx) of a closed loop to the void polylines."""
+        n = len(xy)
+        idx = np.asarray(idx, int) % n
+        out = np.full(len(idx), np.inf)
+        for v in voids:
+            d = [min(_dist_to_polyline(v, xy[[i, (i + 1) % n]], closed=False).min(),
+                     _dist_to_polyline(xy[[i, (i + 1) % n]], v).min()) for i in idx]
+            out = np.minimum(out, d)
+        return out
+
+    def _clear_voids(self, loops, k):
+        """Re-trace the stretches of the outer boundary loops[k] whose chords pass closer to a
+        void of the same component than twice their length (see :meth:`_refine_loops`);
+        voids the boundary comes to run around are dropped.  Returns True if it changed."""
+        comp = loops[k][0]
+        changed = False
+        for _ in range(self.opts.max_voids):
+            voids = [(j, np.array([p.u for p in lp])) for j, (c, kd, lp, _) in enumerate(loops)
+                     if c == comp and kd == "void"]
+            pts = loops[k][2]
+            xy = np.array([p.u for p in pts])
+            n = len(xy)
+            if not voids or n < 3:
+                break
+            seg = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+            close = np.flatnonzero(self._clearance(xy, range(n), [v for _, v in voids]) < 2.0 * seg)
+            if len(close) == 0:
+                break
+            # the run of consecutive close chords through the first one, and one chord beyond each end
+            i0, i1 = int(close[0]), int(close[0])
+            while (i1 + 1) % n in close and i1 - i0 < n - 2:
+                i1 += 1
+            while (i0 - 1) % n in close and i1 - i0 < n - 2:
+                i0 -= 1
+            i0 -= 1
+            i1 += 2
+            if i0 < 0:
+                i0, i1 = i0 + n, i1 + n
+
+            def accept(cand, idx, lh):
+                others = [lp for lp in loops if lp[2] is not pts]
+                trial = others + [(comp, "outer", cand, True)]
+                left = [v for j, v in voids if self._void_inside(loops[j][2], trial, comp)]
+                if any(self._void_winding(loops[j][2], trial, comp) < 0 for j, _ in voids):
+                    return False                          # ran around a void twice
+                return bool(not left or self._clearance(np.array([p.u for p in cand]), idx, left).min() >= 2 * lh)
+
+            res = self._retrace(pts, i0, i1, accept)
+            if res is None:
+                self.missing.append(f"the boundary near ({xy[close[0]][0]:.4g}, {xy[close[0]][1]:.4g}) passes within "
+                                    f"two chords of a void, and no chord down to l/{2 ** self.REFINE_HALVINGS} "
+                                    f"resolves whether a slit joins them")
+                break
+            loops[k] = (comp, loops[k][1], res[0], loops[k][3])
+            changed = True
+            loops[:] = [lp for j, lp in enumerate(loops) if not (lp[1] == "void" and lp[0] == comp
+                                                                  and not self._void_inside(lp[2], loops, comp))]
+            k = next(j for j, lp in enumerate(loops) if lp[2] is res[0])
+            # chords of the re-traced stretch keep two chords from what is left of the voids;
+            # the next pass looks at the other stretches (their chords are longer)
+            if all(self._clearance(np.array([p.u for p in res[0]]), range(len(res[0])),
+                                   [np.array([p.u for p in lp]) for c, kd, lp, _ in loops
+                                    if c == comp and kd == "void"]) >= 2 * np.hypot(
+                    *(np.roll(np.array([p.u for p in res[0]]), -1, axis=0) - np.array([p.u for p in res[0]])).T)):
+                break
+        return changed
+
+    def _void_winding(self, vpts, loops, comp):
+        """Winding number, about most of a void's hole (probes just right of its segments), of
+        the outer boundary of its component (1: inside it, 0: outside, < 0: run around twice)."""
+        xy = np.array([p.u for p in vpts])
+        d = np.roll(xy, -1, axis=0) - xy
+        probe = xy + 0.5 * d + 0.25 * np.column_stack([d[:, 1], -d[:, 0]])    # right of the segment: the hole
+        wn = np.zeros(len(xy), dtype=int)
+        for c, k, lp, _ in loops:
+            if c == comp and k == "outer":
+                wn += winding(np.array([p.u for p in lp]), probe)
+        return int(np.median(wn))
+
+    def _void_inside(self, vpts, loops, comp):
+        """True when a void lies inside the outer boundary of its component."""
+        return self._void_winding(vpts, loops, comp) > 0
 
     def _uncovered(self, pts, loops):
         """Indices of points outside every traced region and away from every traced loop."""
@@ -1072,9 +1299,7 @@ class Tracer:
 
     def _assemble(self, loops) -> Workspace:
         out = []
-        for comp, kind, pts, closed in loops:
-            if closed or len(pts) > 3:
-                pts = self.insert_bifurcations(pts)
+        for comp, kind, pts, closed in loops:      # bifurcation points already inserted (run)
             bps = []
             for p in pts:
                 legs = self.m.legs_at(p.u[0], p.u[1], 0.0 if p.w is None else p.w)
