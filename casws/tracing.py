@@ -949,7 +949,8 @@ class Tracer:
         ws.missing = list(dict.fromkeys(self.missing))
         ws.stats = {"subproblems": self.n_sub, "failed": self.n_fail, "seconds": time.perf_counter() - t0,
                     "samples": int(len(samples)), "feasible_samples": n_feas,
-                    "chord_length": self.l, "length_scale": self.L, "failures": self.failures[:20]}
+                    "chord_length": self.l, "shortest_chord": self._lmin, "length_scale": self.L,
+                    "failures": self.failures[:20]}
         self.log(f"done: {ws.n_components} components, {ws.n_voids} voids, area {ws.area:.6g}")
         return ws
 

@@ -15,7 +15,7 @@ import pytest
 
 from casws.grid import annuli_area, membership
 from casws.model import load_model
-from casws.result import Workspace, shoelace
+from casws.result import Workspace, shoelace, winding
 from casws.tracing import _dist_to_polyline
 
 from conftest import MODELS
@@ -72,8 +72,11 @@ def test_two_leg_bifurcation_points_are_circle_intersections(traced):
 
 @pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
 @pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M1_centroid", "merlet_M3_centroid",
-                                  "merlet_M3_C_fig5-2"])
+                                  "merlet_M3_C_fig5-2", "merlet_M2_C", "merlet_M4_centroid"])
 def test_chord_against_grid_reference(traced, grid_reference, stem, solver):
+    # merlet_M2_C: with LFOPC a point past a P-I point used to lie 3e-4 of the diameter inside
+    # (the on-boundary test below).  merlet_M4_centroid: a slit 0.06 wide joins the disc about
+    # base joint D to the outside; the default chord (0.68) jumped it and traced a false void.
     ws = traced(stem, solver=solver)
     ref = grid_reference(stem)
     assert ws.complete, ws.missing
@@ -189,3 +192,60 @@ def test_ray_method_against_grid_reference(traced, grid_reference, stem, solver)
     assert ws.complete, ws.missing
     assert ws.n_components == ref.n_components and ws.n_voids == ref.n_voids
     assert ws.area == pytest.approx(ref.area, rel=5e-3)
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
+def test_merlet_M4_slit_retraced_locally(traced, solver):
+    # The disc about D = (0, 0) is part of the outer boundary, reached through the slit: the
+    # outer loop runs round it (D, not reachable, is outside the loop: winding 0), with chords
+    # halved only there (down to below the slit's width, 0.06), and no void is left.
+    ws = traced("merlet_M4_centroid", solver=solver)
+    model = load_model(MODELS / "merlet_M4_centroid.yaml")
+    assert ws.complete, ws.missing
+    assert ws.n_voids == 0
+    assert not membership(model, np.array([0.0]), np.array([0.0]))[0]
+    (outer,) = [lp for lp in ws.loops if lp.kind == "outer"]
+    xy = outer.xy
+    assert winding(xy, np.zeros((1, 2)))[0] == 0
+    ang = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
+    near = np.hypot(xy[:, 0], xy[:, 1]) < 1.2
+    assert near.sum() >= 20
+    assert np.ptp(ang[near]) > 1.5 * np.pi            # the loop goes round D, not past it
+    assert ws.stats["shortest_chord"] < 0.06 < ws.stats["chord_length"]
+    # elsewhere the default chord: the refinement is local
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    assert (seg > 0.5 * ws.stats["chord_length"]).sum() >= 50
+
+
+def test_two_leg_L2_lobes_touch_at_one_point(traced, grid_reference):
+    # Closed form: A = annulus(0; 2, 3.25) n annulus((4, 0); 2, 3.75).  The inner circles are
+    # tangent at (2, 0): on the x-axis only (2, 0) is in A (|x| >= 2 and |x - 4| >= 2 with
+    # 2 <= |x| <= 3.25 leave x = 2), so A minus that point is the lobe y > 0 and its mirror
+    # image, and both lobes contain (2, 0) in their closure.  A is connected, one component by
+    # (2.7) (and the thesis traces L2 in one run, Figure 4-7(b)); its interior has two.
+    model = load_model(MODELS / "two_leg_L2.yaml")
+    r1, R1, r2, R2 = TWO_LEG["two_leg_L2"]
+    assert membership(model, np.array([2.0]), np.array([0.0]))[0]
+    assert not membership(model, np.array([2.0 - 1e-6, 2.0 + 1e-6]), np.array([0.0, 0.0])).any()
+    exact = annuli_area(r1, R1, r2, R2, 4.0)
+    for solver in ("ipopt", "lfopc"):
+        ws = traced("two_leg_L2", solver=solver)
+        assert ws.complete, ws.missing
+        assert ws.n_components == 1 and ws.n_voids == 0
+        assert ws.area == pytest.approx(exact, rel=5e-3)
+        # the one outer loop goes through the contact point: it crosses y = 0 only there
+        xy = ws.loops[0].xy
+        a, b = xy, np.roll(xy, -1, axis=0)
+        cross = np.flatnonzero(np.sign(a[:, 1]) * np.sign(b[:, 1]) < 0)
+        t = a[cross, 1] / (a[cross, 1] - b[cross, 1])
+        x0 = a[cross, 0] + t * (b[cross, 0] - a[cross, 0])
+        assert len(cross) == 2
+        assert np.abs(x0 - 2.0).max() <= 1e-3 * ws.diameter
+    # The grid counts the components of its cells' interior: it sees the two lobes apart (no
+    # node lies on the contact point), each half of the closed-form area, mirror images.
+    ref = grid_reference("two_leg_L2")
+    assert ref.n_components == 2
+    lobes = [lp["points"] for lp in ref.loops if lp["kind"] == "outer"]
+    for p in lobes:
+        assert shoelace(p) == pytest.approx(exact / 2, rel=5e-3)
+    assert {int(np.sign(p[:, 1].mean())) for p in lobes} == {-1, 1}
