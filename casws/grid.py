@@ -458,6 +458,11 @@ class GridResult:
     area : float
         Sum of the signed shoelace areas of all loops.
     n_components, n_voids : int
+        The outer and void loops of the grid's cells.  Parts of the workspace
+        that touch at a single point count apart (no node lies on the contact
+        point), though by (2.7) they are one connected set: two_leg_L2's lobes,
+        whose inner leg circles are tangent at (2, 0), give 2 here and 1 in the
+        tracer.
     seconds : float
         Wall time of :func:`grid_workspace`.
     n : int

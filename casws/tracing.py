@@ -589,15 +589,10 @@ class Tracer:
         need = self.m.dof - 1
         if not self.m.has_w or len(cur.active) < need or len(new.active) < need:
             return pts
-        pp = pi_point_problem(self.m, tuple(cur.active[:need]), tuple(new.active[:need]))
-        r = self.solve(pp, np.concatenate([0.5 * (cur.u + new.u) / self.L, [cur.w, new.w]]), pp.pack(), "pi_point")
-        if not r.success or r.f > 1e-14:
+        sol = self._pi_solve(cur, new)
+        if sol is None:
             return pts
-        u, w1, w2 = pp.decode_u(r.x), float(r.x[2]), float(r.x[3])
-        if abs(math.remainder(w1 - w2, 2 * math.pi)) < 1e-3:
-            return pts                                    # one configuration: no P-I point
-        if min(self.min_margins(np.vstack([u, u]), [w1, w2])) < -1e-7:
-            return pts
+        u, w1, _ = sol
         # the segment of the path (the last few chords, or cur -> new) nearest the P-I point
         poly = [p.u for p in pts[-4:]] + [new.u]
         d = [float(_dist_to_polyline(u[None], np.array(poly[j:j + 2]), closed=False)[0])
@@ -817,7 +812,10 @@ class Tracer:
                 return False
         return True
 
-    def _pi_between(self, a: _Pt, b: _Pt, prev, nxt):
+    def _pi_solve(self, a: _Pt, b: _Pt):
+        """The P-I point of a's and b's paths by :func:`~casws.problems.pi_point_problem`, from
+        their midpoint: (u, phi on a's path, phi on b's), or None (no crossing, one configuration
+        or infeasible)."""
         need = self.m.dof - 1
         pp = pi_point_problem(self.m, tuple(a.active[:need]), tuple(b.active[:need]))
         r = self.solve(pp, np.concatenate([0.5 * (a.u + b.u) / self.L, [a.w, b.w]]), pp.pack(), "pi_point")
@@ -829,6 +827,13 @@ class Tracer:
             return None                                   # one configuration: not a P-I point
         if min(self.min_margins(np.vstack([u, u]), [w1, w2])) < -1e-7:
             return None
+        return u, w1, w2
+
+    def _pi_between(self, a: _Pt, b: _Pt, prev, nxt):
+        sol = self._pi_solve(a, b)
+        if sol is None:
+            return None
+        u, w1, _ = sol
         if not self._between(u, a.u, b.u, prev, nxt):
             return None
         return _Pt(u, w1, tuple(sorted(set(a.active) | set(b.active))), _unit(a.s1 + b.s1), pi=True)
@@ -1192,12 +1197,11 @@ class Tracer:
             loops[:] = [lp for j, lp in enumerate(loops) if not (lp[1] == "void" and lp[0] == comp
                                                                   and not self._void_inside(lp[2], loops, comp))]
             k = next(j for j, lp in enumerate(loops) if lp[2] is res[0])
-            # chords of the re-traced stretch keep two chords from what is left of the voids;
-            # the next pass looks at the other stretches (their chords are longer)
-            if all(self._clearance(np.array([p.u for p in res[0]]), range(len(res[0])),
-                                   [np.array([p.u for p in lp]) for c, kd, lp, _ in loops
-                                    if c == comp and kd == "void"]) >= 2 * np.hypot(
-                    *(np.roll(np.array([p.u for p in res[0]]), -1, axis=0) - np.array([p.u for p in res[0]])).T)):
+            # done when every chord keeps two chords from what is left of the voids; else the
+            # next pass takes the next stretch
+            nxy = np.array([p.u for p in res[0]])
+            left = [np.array([p.u for p in lp]) for c, kd, lp, _ in loops if c == comp and kd == "void"]
+            if np.all(self._clearance(nxy, range(len(nxy)), left) >= 2 * np.hypot(*(np.roll(nxy, -1, axis=0) - nxy).T)):
                 break
         return changed
 
