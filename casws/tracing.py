@@ -245,9 +245,17 @@ class Tracer:
         return self.ray.encode(u, None if w is None else [w])
 
     def uw_of(self, x):
+        """(u, phi) of an NLP point; phi wrapped into [-pi, pi] when it is not limited (2.3).
+
+        Unlimited, phi is periodic and drifts by whole turns along a trace; wrapped, the
+        orientations of neighbouring points can be compared and averaged.
+        """
         u = self.ray.decode_u(x)
         w = self.ray.decode_w(x)
-        return u, (None if w is None else float(w[0]))
+        if w is None:
+            return u, None
+        w = float(w[0])
+        return u, (w if self.m.orientation else math.remainder(w, 2 * math.pi))
 
     def model_active(self, r):
         return tuple(n for n in r.active if n in self.names)
@@ -788,7 +796,8 @@ class Tracer:
             best = None
             for names, col in cands:
                 bp = bifurcation_problem(self.m, tuple(names), col)
-                wm = None if a.w is None else 0.5 * (a.w + b.w)
+                # the mean orientation on the circle (a and b may lie either side of +-pi)
+                wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
                 x0 = self.x_of(0.5 * (a.u + b.u), wm)
                 r = self.solve(bp, x0, bp.pack(), "bifurcation")
                 if not r.success or r.f > 1e-14:

@@ -31,6 +31,12 @@ from conftest import MODELS
 
 STEMS = sorted(p.stem for p in MODELS.glob("*.yaml"))
 
+#: Where the grid's count of components is not the count of (2.7): the lobes of
+#: two_leg_L2 touch at the single point (2, 0), so the set is connected (one
+#: component), while the grid, which counts connected cells, sees two (see
+#: test_tracing.py::test_two_leg_L2_lobes_touch_at_one_point for the closed form).
+COMPONENTS = {"two_leg_L2": 1}
+
 
 @pytest.mark.parametrize("solver", ["lfopc", "ipopt"])
 @pytest.mark.parametrize("method", ["chord", "ray"])
@@ -39,7 +45,7 @@ def test_trace_against_grid_reference(traced, grid_reference, stem, method, solv
     ws = traced(stem, method=method, solver=solver)
     ref = grid_reference(stem)
     assert ws.complete, ws.missing
-    assert (ws.n_components, ws.n_voids) == (ref.n_components, ref.n_voids)
+    assert (ws.n_components, ws.n_voids) == (COMPONENTS.get(stem, ref.n_components), ref.n_voids)
     assert ws.area == pytest.approx(ref.area, rel=5e-3)
 
     model = load_model(MODELS / f"{stem}.yaml")
