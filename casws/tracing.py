@@ -630,6 +630,51 @@ class Tracer:
         act = tuple(sorted(set(cur.active) | set(new.active)))
         return pts[:keep] + [_Pt(u, w1, act, pts[keep - 1].s1, pi=True)]
 
+    def _prune_interior(self, pts):
+        """Drop points a trace left inside the workspace where it changed paths, and put the
+        P-I point (4.2.6) of the two paths in their place.
+
+        A path followed past its crossing with another (a P-I point) runs inside the
+        workspace; where the trace then moves onto the other path, the orientation jumps.
+        Near every such jump (within four points), a point is interior when a ring of
+        radius 1e-3 l about it is reachable all round.  Points on the boundary always
+        have unreachable points that close.  Bifurcation and P-I points are kept.
+        """
+        n = len(pts)
+        if not self.m.has_w or n < 6:
+            return pts
+        jumps = [i for i in range(n) if abs(math.remainder(pts[(i + 1) % n].w - pts[i].w, 2 * math.pi)) > 0.3]
+        cand = sorted({(i + k) % n for i in jumps for k in range(-3, 5)})
+        ang = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        ring = 1e-3 * self.l * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        interior = set()
+        for i in cand:
+            p = pts[i]
+            if p.pi or p.bif:
+                continue
+            if all(self.reachable(p.u + d, p.w)[0] for d in ring):
+                interior.add(i)
+        if not interior or len(interior) > n // 3:
+            return pts
+        self.log(f"  {len(interior)} interior points past a change of path dropped")
+        out = []
+        for i in range(n):
+            if i in interior:
+                continue
+            out.append(pts[i])
+            j = (i + 1) % n
+            if j not in interior:
+                continue
+            while j in interior:
+                j = (j + 1) % n
+            a, b = pts[i], pts[j]
+            sol = self._pi_solve(a, b) if min(len(a.active), len(b.active)) >= self.m.dof - 1 else None
+            if sol is not None and float(_dist_to_polyline(sol[0][None], np.array([a.u, b.u]), closed=False)[0]) \
+                    <= self.l:
+                act = tuple(sorted(set(a.active) | set(b.active)))
+                out.append(_Pt(sol[0], sol[1], act, _unit(a.s1 + b.s1), pi=True))
+        return out
+
     def _refine_pi(self, xpt, a: _Pt, b: _Pt):
         """The P-I point from the crossing of two chord polylines, refined by the least
         squares of :func:`~casws.problems.pi_point_problem` when both branches are
@@ -968,6 +1013,7 @@ class Tracer:
         self._voids_from_samples(samples[~feas], loops)
         loops = [(c, k, self.insert_bifurcations(pts) if (closed or len(pts) > 3) else pts, closed)
                  for c, k, pts, closed in loops]
+        loops = [(c, k, self._prune_interior(pts) if closed else pts, closed) for c, k, pts, closed in loops]
         self._refine_loops(loops)
         ws = self._assemble(loops)
         bad = self._segment_check(ws)

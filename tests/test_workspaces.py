@@ -54,6 +54,30 @@ def test_dextrous_is_proven_empty(stem, traced_class, grid_class):
     assert grid_class(stem, "dextrous", n=80).area == 0.0
 
 
+def test_dextrous_small_platform_closed_form(traced_class, grid_class):
+    """A non-empty dextrous workspace: with leg-length limits only and every platform joint
+    r = 0.25 from P, leg i keeps its length within [min, max] over a full turn exactly when
+    min + r <= |P - base_i| <= max - r, so the workspace is an intersection of three annuli.
+    Traced (72 orientations, then refined) against the grid's exact class (area 0.5%) and
+    against those circles (every point within 1e-4 of the diameter of one of them)."""
+    ws = traced_class("small_platform", "dextrous")
+    ref = grid_class("small_platform", "dextrous", n=300)
+    assert ws.complete, ws.missing
+    assert ws.n_components == ref.n_components == 1 and ws.n_voids == ref.n_voids == 0
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
+    model = load_model(MODELS / "small_platform.yaml")
+    base = np.array([leg.base_xy for leg in model.legs])
+    r = 0.25
+    xy = np.vstack([lp.xy for lp in ws.loops])
+    d = np.stack([np.hypot(*(xy - b).T) for b in base], axis=1)
+    lo = np.array([leg.min for leg in model.legs]) + r
+    hi = np.array([leg.max for leg in model.legs]) - r
+    on_circle = np.min(np.abs(np.concatenate([d - lo, d - hi], axis=1)), axis=1)
+    assert on_circle.max() <= 1e-4 * ws.diameter
+    assert np.all(d >= lo - 1e-6) and np.all(d <= hi + 1e-6)
+    assert class_membership(model, xy[:, 0], xy[:, 1], "dextrous", tol=1e-6 * ws.diameter).all()
+
+
 @pytest.mark.parametrize("stem", sorted(CASES))
 def test_traced_points_exact_membership_and_nesting(stem, traced_class):
     """Every traced boundary point of a class is (within 1e-6 of the diameter) a member of its class by
