@@ -17,11 +17,15 @@ area at 5 degree steps within the orientation limits, 60 x 60), and the
 inclusive and total workspaces of PHI* +- 10 degrees (clipped to the
 limits), and the dextrous workspace.  An empty class is listed as empty,
 with the reason when its emptiness is proven.
+
+Models are independent and run in parallel on ``--workers`` local processes
+(default: the number of CPUs); the sections keep the order of the models.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import math
 import sys
 import time
@@ -147,6 +151,27 @@ def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
     return rows, grid
 
 
+def _model_entry(path, grid_n, classes, fig_dir):
+    """Everything the report says of one model (run in a worker process)."""
+    rows, grid = model_rows(path, grid_n, fig_dir=fig_dir)
+    return rows, grid, (class_rows(path, grid_n, fig_dir=fig_dir) if classes else [])
+
+
+def _entries(paths, grid_n, classes, fig_dir, workers):
+    """Yield ``(index, (rows, grid, classes))`` per model as they finish, on ``workers``
+    local processes (1: in this process).  Models are independent, so they run in parallel."""
+    if workers <= 1 or len(paths) <= 1:
+        for k, path in enumerate(paths):
+            yield k, _model_entry(path, grid_n, classes, fig_dir)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futs = {pool.submit(_model_entry, path, grid_n, classes, fig_dir): k for k, path in enumerate(paths)}
+        for fut in as_completed(futs):
+            yield futs[fut], fut.result()
+
+
 def main(argv=None) -> int:
     """Command-line entry point."""
     with one_line_warnings():
@@ -156,7 +181,11 @@ def main(argv=None) -> int:
         ap.add_argument("--grid", type=int, default=300, metavar="N", help="grid nodes per axis of the reference")
         ap.add_argument("--no-classes", action="store_true",
                         help="leave out the constant, inclusive, total and dextrous workspaces")
+        ap.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="models traced in parallel on N local processes (default: the number of CPUs)")
         args = ap.parse_args(argv)
+        if args.workers is not None and args.workers < 1:
+            return cli_error(f"--workers: must be a positive integer, got {args.workers}")
         stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -164,16 +193,23 @@ def main(argv=None) -> int:
                  f"Every model traced by the chord and the modified ray method with LFOPC and IPOPT, against "
                  f"the grid reference ({args.grid} x {args.grid}, exact membership). Area difference relative "
                  "to the grid's; Hausdorff distances traced->grid and grid->traced relative to the diameter.", ""]
-        doc = []
-        t0 = time.perf_counter()
-        for k, stem in enumerate(stems):
-            path = ROOT / "models" / f"{stem}.yaml" if not stem.endswith(".yaml") else Path(stem)
-            print(f"[{k + 1}/{len(stems)}] {stem} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+        paths = [ROOT / "models" / f"{stem}.yaml" if not stem.endswith(".yaml") else Path(stem) for stem in stems]
+        from .model import load_model
+        for path in paths:       # bad input before any work, one line
             try:
-                rows, grid = model_rows(path, args.grid, fig_dir=out)
-                classes = [] if args.no_classes else class_rows(path, args.grid, fig_dir=out)
+                load_model(path)
             except ModelError as exc:
                 return cli_error(exc)
+        workers = args.workers or min(os.cpu_count() or 1, len(paths))
+        t0 = time.perf_counter()
+        done = {}
+        for k, entry in _entries(paths, args.grid, not args.no_classes, out, workers):
+            done[k] = entry
+            print(f"[{len(done)}/{len(stems)}] {stems[k]} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr,
+                  flush=True)
+        doc = []
+        for k, (stem, path) in enumerate(zip(stems, paths)):
+            rows, grid, classes = done[k]
             doc.append({"model": stem, "grid": grid, "runs": rows, "classes": classes})
             lines += [f"## {stem}", "", f"![{stem}]({Path(path).stem}.png)", "",
                       f"Grid: area {grid['area']:.6g}, {grid['components']} components, {grid['voids']} voids "

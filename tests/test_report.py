@@ -40,3 +40,24 @@ def test_directed_hausdorff_hand_values():
     assert report.directed_hausdorff(square, [(square, True)]) == pytest.approx(0.0)
     # an open polyline lacks the closing edge (0,1)-(0,0): the nearest points are the corners
     assert report.directed_hausdorff([[-0.25, 0.5]], [(square, False)]) == pytest.approx(np.hypot(0.25, 0.5))
+
+
+def test_report_models_in_parallel_keep_their_order(tmp_path):
+    """Two worker processes: the sections come in the order asked, each with its own numbers."""
+    rc = report.main(["--out", str(tmp_path), "--models", "two_leg_L3", "two_leg_L1", "--grid", "150",
+                      "--workers", "2"])
+    assert rc == 0
+    doc = json.loads((tmp_path / "report.json").read_text())
+    assert [d["model"] for d in doc] == ["two_leg_L3", "two_leg_L1"]
+    exact = {"two_leg_L3": annuli_area(1.75, 3.25, 1.75, 3.75, 4.0),
+             "two_leg_L1": annuli_area(2.25, 3.25, 2.25, 3.75, 4.0)}
+    for d in doc:
+        for r in d["runs"]:
+            assert r["complete"] and r["area"] == pytest.approx(exact[d["model"]], rel=5e-3)
+    md = (tmp_path / "report.md").read_text()
+    assert md.index("## two_leg_L3") < md.index("## two_leg_L1")
+
+
+def test_report_bad_workers_one_line(tmp_path, capsys):
+    assert report.main(["--out", str(tmp_path), "--models", "two_leg_L3", "--workers", "0"]) == 2
+    assert capsys.readouterr().err.strip() == "casws: error: --workers: must be a positive integer, got 0"
