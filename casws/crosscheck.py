@@ -56,12 +56,15 @@ def crosscheck(model, method: str = "chord", trace_solver: str = "lfopc", solver
     diam = max(ws.diameter for ws in workspaces.values())
     backends = {s: get_solver(s) for s in solvers}
     rows = []
-    for i, (kind, problem, x0, p, _) in enumerate(rec):
+    for i, (kind, problem, x0, p, rec_r) in enumerate(rec):
         row = {"index": i, "kind": kind, "start": _point(problem, x0)}
+        # per-call options the tracer gave the backend that traced (LFOPC's gradient tolerance on
+        # the short chords of a local re-trace): the replay on that backend uses them too
+        opts = rec_r.info.get("options") or {}
         res = {}
         for s, b in backends.items():
             t = time.perf_counter()
-            r = b.solve(problem, x0, p)
+            r = b.solve(problem, x0, p, **opts) if opts and s == trace_solver else b.solve(problem, x0, p)
             res[s] = r
             u, w = _point(problem, r.x)
             row[s] = {"u": u, "w": w, "f": r.f, "success": r.success, "status": r.status,

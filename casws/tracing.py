@@ -232,6 +232,8 @@ class Tracer:
 
     def solve(self, problem, x0, p, kind=None, overrides=None):
         r = self.solver.solve(problem, x0, p, **overrides) if overrides else self.solver.solve(problem, x0, p)
+        if overrides:
+            r.info["options"] = dict(overrides)      # so that a replay (crosscheck) solves the same problem
         if self.opts.record is not None:
             self.opts.record.append((kind or problem.kind, problem, np.array(x0, float), np.array(p, float), r))
         self.n_sub += 1
