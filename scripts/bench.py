@@ -11,7 +11,8 @@ chord method's time, measured in the same run.  Prints a table and writes
 JSON.
 
 Usage: ``python scripts/bench.py [--models all | STEM ...]
-[--grids 25 50 100 200 400] [--ref 800] [--out bench.json]``
+[--grids 25 50 100 200 400] [--ref 800] [--out bench.json]``, or
+``python scripts/bench.py --summary bench.json`` for the summary of an earlier run.
 """
 
 from __future__ import annotations
@@ -39,13 +40,68 @@ def accuracy(loops, ref_loops, area, ref_area, diam):
     return {"area_err": abs(area / ref_area - 1.0), "hausdorff": max(h1, h2) / diam}
 
 
+def matched_ratio(row, grids) -> dict:
+    """The grid's time at ``row``'s Hausdorff accuracy over ``row``'s time.
+
+    Log-log interpolation between the two grid resolutions that bracket the
+    accuracy.  When the traced boundary is finer than the finest grid tried,
+    the finest grid's time gives a lower bound (``bound`` True); when it is
+    coarser than the coarsest, the coarsest grid's time is used.
+    """
+    h, tgrid, bound = row["hausdorff"], None, False
+    for a, b in zip(grids, grids[1:]):
+        if a["hausdorff"] >= h >= b["hausdorff"] and a["hausdorff"] > b["hausdorff"]:
+            f = (math.log(a["hausdorff"]) - math.log(h)) / (math.log(a["hausdorff"]) - math.log(b["hausdorff"]))
+            tgrid = math.exp(math.log(a["seconds"]) + f * (math.log(b["seconds"]) - math.log(a["seconds"])))
+            break
+    if tgrid is None:
+        finest = min(grids, key=lambda g: g["hausdorff"])
+        if h < finest["hausdorff"]:
+            tgrid, bound = finest["seconds"], True
+        else:
+            tgrid = grids[0]["seconds"]
+    return {"ratio": tgrid / row["seconds"], "grid_seconds": tgrid, "bound": bound}
+
+
+def summarize(out) -> None:
+    """Print one line per model for the headline method (chord, LFOPC) and store the summary."""
+    print(f"\n{'model':24s} {'chord/lfopc s':>13s} {'area err':>9s} {'Hausdorff':>10s} {'ratio':>8s}")
+    ratios, bounds = [], 0
+    for m in out["models"]:
+        r = next(r for r in m["rows"] if r["method"] == "chord/lfopc")
+        q = m["matched_accuracy_ratio"]["chord/lfopc"]
+        ratios.append(q["ratio"])
+        bounds += q["bound"]
+        print(f"{m['model']:24s} {r['seconds']:13.3f} {r['area_err']:9.2e} {r['hausdorff']:10.2e} "
+              f"{('>=' if q['bound'] else '  ') + format(q['ratio'], '.2f'):>8s}"
+              + ("" if r["complete"] else "  (incomplete)"))
+    if ratios:
+        out["summary"] = {"chord_lfopc_ratio_median": float(np.median(ratios)), "ratio_min": min(ratios),
+                          "ratio_max": max(ratios), "models": len(ratios), "lower_bounds": bounds,
+                          "chord_lfopc_seconds_median": float(np.median(
+                              [next(r for r in m["rows"] if r["method"] == "chord/lfopc")["seconds"]
+                               for m in out["models"]]))}
+        print(f"matched-accuracy ratio grid / chord-lfopc over {len(ratios)} models: median "
+              f"{np.median(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f} ({bounds} of them lower "
+              f"bounds: the chord method finer than the finest grid)")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", nargs="*", default=["all"], help="model stems, or all (the default)")
     ap.add_argument("--grids", nargs="*", type=int, default=[25, 50, 100, 200, 400])
     ap.add_argument("--ref", type=int, default=800)
     ap.add_argument("--out", default="bench.json")
+    ap.add_argument("--summary", metavar="JSON", help="print the summary of an earlier run's JSON and stop")
     args = ap.parse_args(argv)
+    if args.summary:
+        out = json.loads(Path(args.summary).read_text())
+        for m in out["models"]:      # an earlier format kept plain numbers
+            grids = [r for r in m["rows"] if r["method"].startswith("grid/")]
+            m["matched_accuracy_ratio"] = {r["method"]: matched_ratio(r, grids) for r in m["rows"]
+                                           if r["method"].startswith("chord/")}
+        summarize(out)
+        return 0
     stems = sorted(p.stem for p in (ROOT / "models").glob("*.yaml")) if args.models == ["all"] else args.models
     out = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                        "python": platform.python_version()}, "models": []}
@@ -78,38 +134,14 @@ def main(argv=None) -> int:
         grids = [r for r in rows if r["method"].startswith("grid/")]
         ratios = {}
         for r in rows:
-            if not r["method"].startswith("chord/"):
-                continue
-            # grid time at the chord's accuracy: log-log interpolation between resolutions
-            h, tgrid = r["hausdorff"], None
-            for a, b in zip(grids, grids[1:]):
-                if a["hausdorff"] >= h >= b["hausdorff"] and a["hausdorff"] > b["hausdorff"]:
-                    f = (math.log(a["hausdorff"]) - math.log(h)) / (math.log(a["hausdorff"]) - math.log(b["hausdorff"]))
-                    tgrid = math.exp(math.log(a["seconds"]) + f * (math.log(b["seconds"]) - math.log(a["seconds"])))
-                    break
-            if tgrid is None and grids and h < grids[-1]["hausdorff"]:
-                tgrid = float("nan")      # finer than the finest grid tried
-            elif tgrid is None and grids:
-                tgrid = grids[0]["seconds"]
-            ratios[r["method"]] = tgrid / r["seconds"] if tgrid == tgrid else float("nan")
-            print(f"{stem:24s} matched-accuracy ratio grid/{r['method']}: "
-                  f"{ratios[r['method']]:.2f} (grid {tgrid:.3f} s at Hausdorff {h:.2e})")
+            if r["method"].startswith("chord/"):
+                ratios[r["method"]] = matched_ratio(r, grids)
+                q = ratios[r["method"]]
+                print(f"{stem:24s} matched-accuracy ratio grid/{r['method']}: {'>= ' if q['bound'] else ''}"
+                      f"{q['ratio']:.2f} (grid {q['grid_seconds']:.3f} s at Hausdorff {r['hausdorff']:.2e})")
         out["models"].append({"model": stem, "reference": {"n": args.ref, "area": ref.area}, "rows": rows,
                               "matched_accuracy_ratio": ratios})
-    # Summary: one line per model for the headline method (chord, LFOPC).
-    print(f"\n{'model':24s} {'chord/lfopc s':>13s} {'area err':>9s} {'Hausdorff':>10s} {'ratio':>6s}")
-    ratios = []
-    for m in out["models"]:
-        r = next(r for r in m["rows"] if r["method"] == "chord/lfopc")
-        q = m["matched_accuracy_ratio"].get("chord/lfopc", float("nan"))
-        ratios += [q] if q == q else []
-        print(f"{m['model']:24s} {r['seconds']:13.3f} {r['area_err']:9.2e} {r['hausdorff']:10.2e} {q:6.2f}"
-              + ("" if r["complete"] else "  (incomplete)"))
-    if ratios:
-        out["summary"] = {"chord_lfopc_ratio_median": float(np.median(ratios)), "ratio_min": min(ratios),
-                          "ratio_max": max(ratios), "models_with_ratio": len(ratios)}
-        print(f"matched-accuracy ratio grid / chord-lfopc over {len(ratios)} models: median "
-              f"{np.median(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}")
+    summarize(out)
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {args.out}")
     return 0
