@@ -181,6 +181,7 @@ class Tracer:
         self.l = float(opts.chord_length) if opts.chord_length else self.L / 20.0   # (4.2.4)
         if not self.l > 0:
             raise ValueError("chord length must be positive")
+        self._lmin = self.l            # the shortest chord used (local re-traces halve it)
         sopts = dict(opts.solver_options)
         self.solver = get_solver(solver, **sopts)
         self.ray = ray_problem(model)
@@ -633,31 +634,69 @@ class Tracer:
             act = self.model_active(r)
         return None
 
+    #: Most rounds of remapping in the modified ray method (2.2.8 steps (ii)-(v)).
+    RAY_ROUNDS = 40
+
     def ray_loop(self, u0, w0, phi_sign=0.0):
-        """The modified ray method (2.2.8) for one component's outer boundary."""
+        """The modified ray method (2.2.8) for one component's outer boundary.
+
+        Step (ii) sweeps 2 pi from u0; steps (iv)-(v), done by the user in the
+        thesis, are automated by :meth:`_ray_remap`.
+        """
         delta = math.radians(self.opts.ray_step)
-        pts = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign)
+        raw = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign)
         self.radiating.append(tuple(map(float, u0)))
-        pts = [p for p in pts if p is not None]
-        checked = set()
-        for depth in range(8):
-            # step (iv): missed sections; a gap already remapped without finding anything
-            # between its ends is a coarse part of the boundary, not a missed one
-            gaps = [i for i in self._missed_sections(pts)
-                    if (id(pts[i]), id(pts[(i + 1) % len(pts)])) not in checked]
+        pts, failed = self._drop_failed(raw)
+        return self._ray_remap(pts, delta, phi_sign, failed), len(pts) >= 3
+
+    @staticmethod
+    def _drop_failed(raw):
+        """The points of a sweep without its failed rays, and the (id, id) pairs of the
+        neighbours of each failure: a constraint violation marks a missed section (2.2.5)."""
+        pts = [p for p in raw if p is not None]
+        failed = set()
+        n = len(raw)
+        for k, p in enumerate(raw):
+            if p is None:
+                before = next((raw[(k - j) % n] for j in range(1, n) if raw[(k - j) % n] is not None), None)
+                after = next((raw[(k + j) % n] for j in range(1, n) if raw[(k + j) % n] is not None), None)
+                if before is not None and after is not None:
+                    failed.add((id(before), id(after)))
+        return pts, failed
+
+    def _ray_remap(self, pts, delta, phi_sign, suspect=()):
+        """Steps (iii)-(v) of 2.2.8 without a user, repeated until nothing is missing.
+
+        A section is taken as missed when the jump rule of step (iv) fires, when a
+        ray failed next to it, or when the segment fails the boundary check
+        (:meth:`_bad_segments`: a point a little inside is not reachable, or one
+        a little outside is).  Each is remapped from a new radiating point
+        (:meth:`_remap`) and merged in order (step (iii)).  A section remapped
+        without finding anything is not tried again; after ``RAY_ROUNDS``
+        rounds the segment check of :meth:`run` decides what is still missing.
+        """
+        tried = set()            # (id, id) of sections already remapped
+        passed = set()           # (id, id) of segments that passed the boundary check
+        for _ in range(self.RAY_ROUNDS):
+            n = len(pts)
+            if n < 3:
+                return pts
+            key = [(id(pts[i]), id(pts[(i + 1) % n])) for i in range(n)]
+            todo = [i for i in range(n) if key[i] not in passed]
+            phis = [p.w for p in pts] if self.m.has_w else None
+            bad = set(self._bad_segments(np.array([p.u for p in pts]), phis, 0.25 * self.l, idx=todo))
+            passed.update(key[i] for i in todo if i not in bad)
+            gaps = bad | set(self._missed_sections(pts)) | {i for i in range(n) if key[i] in suspect}
+            gaps = sorted((i for i in gaps if key[i] not in tried), reverse=True)
             if not gaps:
-                break
-            for i in sorted(gaps, reverse=True):
-                p, q = pts[i], pts[(i + 1) % len(pts)]
-                checked.add((id(p), id(q)))
-                new = self._remap(p, q, delta, phi_sign)          # step (v)
+                return pts
+            for i in gaps:
+                tried.add(key[i])
+                new = self._remap(pts, i, delta, phi_sign)              # step (v)
                 if new:
-                    pts = pts[:i + 1] + new + pts[i + 1:]         # step (iii): merge
-        else:
-            # The jump rule is only the trigger for remapping; whether the boundary is
-            # complete is decided by the segment check of every traced loop (run()).
-            self.log("  modified ray method: jumps remain after 8 remaps; the segment check decides")
-        return pts, len(pts) >= 3
+                    pts = pts[:i + 1] + new + pts[i + 1:]               # step (iii): merge in order
+        self.log(f"  modified ray method: sections still missing after {self.RAY_ROUNDS} rounds of remapping")
+        return pts
 
     def _missed_sections(self, pts):
         """Step (iv) of 2.2.8: a jump greater than twice the previous spacing."""
@@ -672,34 +711,94 @@ class Tracer:
                 gaps.append(i)
         return gaps
 
-    def _remap(self, p: _Pt, q: _Pt, delta, phi_sign):
-        """Remap between p and q from the radiating point (2.14)-(2.15), through pi/2."""
+    def _remap(self, pts, i, delta, phi_sign):
+        """Remap the section between p = pts[i] and q = pts[i+1] (2.2.5); the new points in order.
+
+        The new radiating point is (2.15) on either side of pq, then nearer to
+        pq.  From a feasible radiating point the rays maximize (problem (i)) and
+        sweep counter-clockwise from p to q; from an infeasible one (inside a
+        pocket of the exterior, or a void) they minimize (2.2.7) and sweep
+        clockwise, so that either way the boundary is met with the workspace on
+        its left.  The new points kept are those that continue p, and those
+        that lead to q, without a jump (the rule of step (iv)) and without
+        crossing the boundary traced so far; a remaining gap between the two
+        chains is remapped in the next round.
+        """
+        n = len(pts)
+        p, q = pts[i], pts[(i + 1) % n]
         uc = 0.5 * (p.u + q.u)                                   # (2.14)
         d = float(np.hypot(*(q.u - p.u)))
         beta = math.atan2(q.u[1] - p.u[1], q.u[0] - p.u[0])
         nrm = np.array([math.sin(beta), -math.cos(beta)])
-        for side in (1.0, -1.0):
-            u0 = uc + side * 0.5 * d * nrm                       # (2.15)
-            ok, w0 = self.reachable(u0)
-            sense = 1.0 if ok else -1.0
-            if not ok:
-                w0 = p.w
-            a0 = math.atan2(p.u[1] - u0[1], p.u[0] - u0[0])
-            a1 = math.atan2(q.u[1] - u0[1], q.u[0] - u0[0])
-            sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-            sub = min(delta, abs(sweep) / 6)
-            new = self.ray_sweep(u0, w0, a0, sweep, sub, sense=sense, phi_sign=phi_sign,
-                                 x0=self.x_of(p.u, p.w))
-            # Keep the boundary points of the missed section: near the segment pq (within d of
-            # its midpoint) and on the boundary.
-            new = [t for t in new[1:-1] if t is not None and np.hypot(*(t.u - uc)) <= d
-                   and self.on_boundary(t.u, t.s1)]
-            if new:
-                self.radiating.append(tuple(map(float, u0)))
-                for t in new:
-                    t.s1 = _unit(t.s1)
-                return new
+        xy = np.array([t.u for t in pts])
+        others = np.delete(np.stack([xy, np.roll(xy, -1, axis=0)], axis=1), i, axis=0)   # all segments but pq
+        for frac in (0.5, 0.25, 0.1):
+            for side in (1.0, -1.0):
+                u0 = uc + side * frac * d * nrm                  # (2.15) for frac = 1/2, side = +1
+                ok, w0 = self.reachable(u0, p.w)
+                sense = 1.0 if ok else -1.0
+                a0 = math.atan2(p.u[1] - u0[1], p.u[0] - u0[0])
+                a1 = math.atan2(q.u[1] - u0[1], q.u[0] - u0[0])
+                sweep = (a1 - a0) % (2 * math.pi) if ok else -((a0 - a1) % (2 * math.pi))
+                if not 1e-3 < abs(sweep) < 2 * math.pi - 1e-3:
+                    continue
+                sub = min(delta, abs(sweep) / 6)
+                new = self.ray_sweep(u0, w0 if ok else p.w, a0, sweep, sub, sense=sense, phi_sign=phi_sign,
+                                     x0=self.x_of(p.u, p.w))[1:-1]
+                fwd = self._chain(p, new, u0, sub, others)
+                back = self._chain(q, new[::-1], u0, sub, others)
+                if fwd and back and np.hypot(*(fwd[-1].u - back[-1].u)) < 1e-9 * self.L:
+                    back = back[:-1]
+                if fwd and back and any(t is b for t in fwd for b in back):
+                    back = [b for b in back if all(b is not t for t in fwd)]
+                chain = fwd + back[::-1]
+                if chain:
+                    self.radiating.append(tuple(map(float, u0)))
+                    for t in chain:
+                        t.s1 = _unit(t.s1)
+                    return chain
         return []
+
+    def _chain(self, start: _Pt, cands, u0, step, others):
+        """The points of ``cands`` (in order) that continue ``start`` along the boundary.
+
+        The chain stops at a failed ray (a constraint violation), at a point not
+        on the boundary, at a jump (step (iv): longer than twice the previous
+        spacing and than four times the ray increment's arc at that distance
+        from the radiating point u0) and at a segment that would cross the
+        boundary traced so far (``others``, segments as in :meth:`_crosses`).
+        """
+        out = []
+        last, prev = start.u, 0.0
+        for t in cands:
+            if t is None:
+                break
+            dstep = float(np.hypot(*(t.u - last)))
+            if dstep <= 1e-9 * self.L:
+                continue
+            arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
+            if dstep > 2.0 * max(prev, 2.0 * arc):
+                break
+            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
+                break
+            out.append(t)
+            last, prev = t.u, dstep
+        return out
+
+    @staticmethod
+    def _crosses(a, b, segs):
+        """True when segment ab crosses one of the segments ``segs`` ((n, 2, 2): ends c, e)."""
+        if len(segs) == 0:
+            return False
+        c, e = segs[:, 0], segs[:, 1]
+        d1, d2 = b - a, e - c
+        den = d1[0] * d2[:, 1] - d1[1] * d2[:, 0]
+        r = c - a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (r[:, 0] * d2[:, 1] - r[:, 1] * d2[:, 0]) / den
+            s = (r[:, 0] * d1[1] - r[:, 1] * d1[0]) / den
+        eps = 1e-9
+        return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
 
     # ------------------------------------------------------------ bifurcation
     def insert_bifurcations(self, pts):
@@ -907,52 +1006,68 @@ class Tracer:
         return ws
 
     def _segment_check(self, ws):
-        """Check that each boundary segment follows the boundary.
+        """Check that each boundary segment of the result follows the boundary.
 
-        At the middle of each segment, a point a little inside (left of the
-        segment, a quarter of its length) must be reachable and a point as far
-        outside must not.  A segment across a missed section (a pocket the
-        trace jumped over, a bulge it cut off) fails one of the two tests.
+        Segments shorter than a quarter of the shortest chord used are not
+        checked (near corners the inserted bifurcation points make short ones).
+        Returns the bad segments as (a, b) pairs.
         """
         bad = []
         for lp in ws.loops:
+            if len(lp.xy) < 3 or not lp.closed:
+                continue
+            phis = [p.phi for p in lp.points] if self.m.has_w else None
             xy = lp.xy
-            n = len(xy)
-            if n < 3 or not lp.closed:
-                continue
-            a, b = xy, np.roll(xy, -1, axis=0)
-            d = b - a
-            ln = np.hypot(d[:, 0], d[:, 1])
-            sel = np.flatnonzero(ln > 0.25 * self.l)
-            if len(sel) == 0:
-                continue
-            nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]     # left normal: inside
-            mid = 0.5 * (a[sel] + b[sel])
-            off = 0.25 * ln[sel, None]
-            inner, _ = self.best_phi(mid + off * nrm)
-            outer, _ = self.best_phi(mid - off * nrm)
-            for k in np.flatnonzero((inner < 0) | (outer >= 0)):
-                i = sel[k]
-                # Refine the doubtful ones with the full orientation search, at a quarter and at
-                # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
-                # segment one offset may cross the boundary; a missed section fails both.
-                hint = None
-                if self.m.has_w:
-                    pa, pb = lp.points[i].phi, lp.points[(i + 1) % n].phi
-                    hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
-                ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
-                outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
-                if not any(ins) or all(outs):
-                    # A loop that passes through a pinch (two parts of the workspace touching at
-                    # a point, e.g. tangent leg circles) runs by this segment a second time there.
-                    others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-                    if len(others):
-                        pa, pd = a[others], d[others]
-                        t = np.clip(((mid[k] - pa) * pd).sum(axis=1) / np.maximum((pd ** 2).sum(axis=1), 1e-300),
-                                    0.0, 1.0)
-                        if np.hypot(*(mid[k] - pa - t[:, None] * pd).T).min() <= 0.1 * ln[i]:
-                            continue
-                    bad.append((a[i], b[i]))
+            bad += [(xy[i], xy[(i + 1) % len(xy)]) for i in self._bad_segments(xy, phis, 0.25 * self._lmin)]
+        return bad
+
+    def _bad_segments(self, xy, phis, lmin, idx=None):
+        """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.
+
+        At the middle of each segment longer than ``lmin`` (only those in
+        ``idx``, if given), a point a little inside (left of the segment, a
+        quarter of its length) must be reachable and a point as far outside
+        must not.  A segment across a missed section (a pocket the trace jumped
+        over, a bulge it cut off) fails one of the two tests.
+        """
+        xy = np.asarray(xy, float)
+        n = len(xy)
+        a, b = xy, np.roll(xy, -1, axis=0)
+        d = b - a
+        ln = np.hypot(d[:, 0], d[:, 1])
+        sel = np.flatnonzero(ln > lmin)
+        if idx is not None:
+            sel = np.intersect1d(sel, np.asarray(idx, int) % n)
+        if len(sel) == 0:
+            return []
+        nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]     # left normal: inside
+        mid = 0.5 * (a[sel] + b[sel])
+        off = 0.25 * ln[sel, None]
+        inner, _ = self.best_phi(mid + off * nrm)
+        outer, _ = self.best_phi(mid - off * nrm)
+        bad = []
+        for k in np.flatnonzero((inner < 0) | (outer >= 0)):
+            i = sel[k]
+            # Refine the doubtful ones with the full orientation search, at a quarter and at
+            # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
+            # segment one offset may cross the boundary; a missed section fails both.
+            hint = None
+            if phis is not None:
+                pa, pb = phis[i], phis[(i + 1) % n]
+                hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
+            ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
+            outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
+            if not any(ins) or all(outs):
+                # A loop that passes through a pinch (two parts of the workspace touching at
+                # a point, e.g. tangent leg circles) runs by this segment a second time there.
+                others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
+                if len(others):
+                    pa, pd = a[others], d[others]
+                    t = np.clip(((mid[k] - pa) * pd).sum(axis=1) / np.maximum((pd ** 2).sum(axis=1), 1e-300),
+                                0.0, 1.0)
+                    if np.hypot(*(mid[k] - pa - t[:, None] * pd).T).min() <= 0.1 * ln[i]:
+                        continue
+                bad.append(int(i))
         return bad
 
     def _uncovered(self, pts, loops):
