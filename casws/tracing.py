@@ -582,11 +582,13 @@ class Tracer:
         return xpt, (w if ok else a.w)
 
     # ------------------------------------------------------------- ray sweep
-    def ray_sweep(self, u0, w0, theta0, sweep, delta, sense=1.0, phi_sign=0.0, x0=None):
+    def ray_sweep(self, u0, w0, theta0, sweep, delta, sense=1.0, phi_sign=0.0, x0=None, farthest=False):
         """Problem (i) at increments delta from theta0 through ``sweep`` radians (2.2.8 step ii).
 
-        Each problem starts from the previous solution.  Returns a list of
-        _Pt (None where the ray failed).
+        Each problem starts from the previous solution.  With ``farthest``, a
+        solution with reachable points farther out on its ray is moved out to
+        the farthest (:meth:`_farthest`).  Returns a list of _Pt (None where
+        the ray failed).
         """
         n = max(1, int(round(abs(sweep) / delta)))
         step = math.copysign(delta, sweep)
@@ -615,9 +617,41 @@ class Tracer:
                 pt2 = self._outwards(pt, s)
                 if pt2 is not None:
                     pt = pt2
+            if farthest and sense > 0:
+                pt = self._farthest(u0, w0, pt, s)
             out.append(pt)
             x = self.x_of(pt.u, pt.w)
         return out
+
+    def _farthest(self, u0, w0, pt: _Pt, s):
+        """The farthest boundary point on the ray from u0 along s, from the solution pt.
+
+        Problem (i) asks for the global maximum (2.2.4): a local one, on a void
+        (2.2.7) or on a nearer fold of the boundary, has reachable points
+        farther out.  The ray beyond pt is sampled at l/2 up to the reach box;
+        problem (i) is solved again from the farthest reachable sample.
+        """
+        lo, hi = self.bbox()
+        for _ in range(4):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.where(s > 0, (hi - pt.u) / s, np.where(s < 0, (lo - pt.u) / s, np.inf))
+            tmax = float(np.min(t))
+            h = 0.5 * self.l
+            if not tmax > h:
+                return pt
+            cand = pt.u + np.arange(1, int(tmax / h) + 1)[:, None] * h * s
+            best, ph = self.best_phi(cand)
+            ok = np.flatnonzero(best >= 0)
+            if len(ok) == 0:
+                return pt
+            j = int(ok[-1])
+            r, u, w = self.ray_point(u0, w0, s, x0=self.x_of(cand[j], None if not self.m.has_w else float(ph[j])))
+            if not r.success or float(np.dot(u - pt.u, s)) <= h:
+                return pt
+            pt = _Pt(u, w, self.model_active(r), s)
+            if not self.on_boundary(u, s):
+                pt = self._outwards(pt, s) or pt
+        return pt
 
     def _outwards(self, pt: _Pt, s):
         """Problem (i) along s from pt, repeated until no point just beyond is reachable:
@@ -644,7 +678,7 @@ class Tracer:
         thesis, are automated by :meth:`_ray_remap`.
         """
         delta = math.radians(self.opts.ray_step)
-        raw = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign)
+        raw = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign, farthest=True)
         self.radiating.append(tuple(map(float, u0)))
         pts, failed = self._drop_failed(raw)
         return self._ray_remap(pts, delta, phi_sign, failed), len(pts) >= 3
@@ -1045,8 +1079,15 @@ class Tracer:
         off = 0.25 * ln[sel, None]
         inner, _ = self.best_phi(mid + off * nrm)
         outer, _ = self.best_phi(mid - off * nrm)
+        # Between sampled orientations a margin rises by at most its phi-derivative, below
+        # 1 + |p_i| / l_i, times half the spacing: an outside point whose best sample is nearer
+        # zero than that may be reachable in a narrow orientation window; the full search decides.
+        tol = 0.0
+        if self.m.has_w:
+            lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
+            tol = lip * math.pi / self.opts.phi_samples
         bad = []
-        for k in np.flatnonzero((inner < 0) | (outer >= 0)):
+        for k in np.flatnonzero((inner < 0) | (outer >= -tol)):
             i = sel[k]
             # Refine the doubtful ones with the full orientation search, at a quarter and at
             # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
