@@ -681,7 +681,17 @@ class Tracer:
         raw = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign, farthest=True)
         self.radiating.append(tuple(map(float, u0)))
         pts, failed = self._drop_failed(raw)
-        return self._ray_remap(pts, delta, phi_sign, failed), len(pts) >= 3
+        pts = self._ray_complete(pts, delta, phi_sign, failed)
+        return pts, len(pts) >= 3
+
+    def _ray_complete(self, pts, delta, phi_sign, failed=()):
+        """Missed sections remapped (:meth:`_ray_remap`), the bifurcation points located as
+        step (ii) asks, and the sections next to them remapped again (between a ray point and
+        a corner the boundary may bulge by more than the check allows)."""
+        pts = self._ray_remap(pts, delta, phi_sign, failed)
+        if len(pts) < 3:
+            return pts
+        return self._ray_remap(self.insert_bifurcations(pts), delta, phi_sign)
 
     @staticmethod
     def _drop_failed(raw):
@@ -955,9 +965,10 @@ class Tracer:
             delta = math.radians(self.opts.ray_step)
             pts = self.ray_sweep(uv, wb, math.atan2(-s_in[1], -s_in[0]), 2 * math.pi, delta, sense=-1.0,
                                  phi_sign=phi_sign, x0=self.x_of(ub, wb))
-            pts = [p for p in pts if p is not None]
+            pts, failed = self._drop_failed(pts)
             self.radiating.append(tuple(map(float, uv)))
-            return list(reversed(pts)), len(pts) >= 3
+            pts = self._ray_complete(pts[::-1], delta, phi_sign, failed)
+            return pts, len(pts) >= 3
         start = _Pt(ub, wb, act, _unit(s_in))
         pts, closed, _ = self.chord_loop(start, 1.0, phi_sign)
         return pts, closed
