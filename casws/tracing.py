@@ -585,73 +585,125 @@ class Tracer:
     def ray_sweep(self, u0, w0, theta0, sweep, delta, sense=1.0, phi_sign=0.0, x0=None, farthest=False):
         """Problem (i) at increments delta from theta0 through ``sweep`` radians (2.2.8 step ii).
 
-        Each problem starts from the previous solution.  With ``farthest``, a
-        solution with reachable points farther out on its ray is moved out to
-        the farthest (:meth:`_farthest`).  Returns a list of _Pt (None where
-        the ray failed).
+        Each problem starts from the previous solution (:meth:`ray_at`).
+        Returns a list of _Pt (None where the ray failed).
         """
         n = max(1, int(round(abs(sweep) / delta)))
         step = math.copysign(delta, sweep)
         out = []
         x = self.x_of(u0, w0) if x0 is None else x0
         for k in range(n + (0 if abs(abs(sweep) - 2 * math.pi) < 1e-9 else 1)):
-            th = theta0 + k * step
-            s = np.array([math.cos(th), math.sin(th)])
-            r, u, w = self.ray_point(u0, w0, s, x0=x, sense=sense)
-            ps = phi_sign if (r.success and self.redundant(self.model_active(r))) else 0.0
-            if ps:   # (5.8), then polish with the plain objective
-                r1, _, _ = self.ray_point(u0, w0, s, x0=r.x, sense=sense, phi_sign=ps)
-                if r1.success:
-                    r2, _, _ = self.ray_point(u0, w0, s, x0=r1.x, sense=sense)
-                    if r2.success:
-                        r = r2
-                        u, w = self.uw_of(r.x)
-            if not r.success:
-                r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
-            if not r.success:
-                out.append(None)
-                continue
-            pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
-            if sense > 0 and not self.on_boundary(u, s):
-                # a local maximum inside the workspace: go on outwards along the ray
-                pt2 = self._outwards(pt, s)
-                if pt2 is not None:
-                    pt = pt2
-            if farthest and sense > 0:
-                pt = self._farthest(u0, w0, pt, s)
+            pt = self.ray_at(u0, w0, theta0 + k * step, x, sense, phi_sign, farthest)
             out.append(pt)
-            x = self.x_of(pt.u, pt.w)
+            if pt is not None:
+                x = self.x_of(pt.u, pt.w)
         return out
 
-    def _farthest(self, u0, w0, pt: _Pt, s):
-        """The farthest boundary point on the ray from u0 along s, from the solution pt.
+    def ray_at(self, u0, w0, th, x, sense=1.0, phi_sign=0.0, farthest=False):
+        """Problem (i) (or the minimizing problem of 2.2.7, ``sense`` -1) on the ray from u0 at
+        angle th, started from x; the boundary point as a _Pt, or None when the ray fails.
 
-        Problem (i) asks for the global maximum (2.2.4): a local one, on a void
-        (2.2.7) or on a nearer fold of the boundary, has reachable points
-        farther out.  The ray beyond pt is sampled at l/2 up to the reach box;
-        problem (i) is solved again from the farthest reachable sample.
+        With ``farthest``, a solution with reachable points farther out on its
+        ray is moved out to the farthest (:meth:`_farthest`).
         """
-        lo, hi = self.bbox()
+        s = np.array([math.cos(th), math.sin(th)])
+        r, u, w = self.ray_point(u0, w0, s, x0=x, sense=sense)
+        ps = phi_sign if (r.success and self.redundant(self.model_active(r))) else 0.0
+        if ps:   # (5.8), then polish with the plain objective
+            r1, _, _ = self.ray_point(u0, w0, s, x0=r.x, sense=sense, phi_sign=ps)
+            if r1.success:
+                r2, _, _ = self.ray_point(u0, w0, s, x0=r1.x, sense=sense)
+                if r2.success:
+                    r = r2
+                    u, w = self.uw_of(r.x)
+        if not r.success:
+            r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
+        if not r.success:
+            return None
+        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
+        if sense > 0 and not self.on_boundary(u, s):
+            # a local maximum inside the workspace: go on outwards along the ray
+            pt2 = self._outwards(pt, s)
+            if pt2 is not None:
+                pt = pt2
+        if farthest and sense > 0:
+            pt = self._farthest(u0, w0, pt, s)
+        return pt
+
+    def _farthest(self, u0, w0, pt: _Pt, s):
+        """The farthest boundary point of pt's component on the ray from u0 along s.
+
+        Problem (i) asks for the global maximum (2.2.4); a local one, on a void
+        (2.2.7) or on a nearer fold of the boundary, has feasible samples of the
+        same component (:meth:`_sample_label`) farther out on the ray.  Problem
+        (i) is then solved again from the farthest of them.  Samples of another
+        component (a separate part of the workspace) are not followed.
+        """
+        labels, lo, dx = self._sample_labels()
+        if labels is None:
+            return pt
+        lab = self._sample_label(pt.u)
+        hi = lo + dx * (labels.shape[0] + 1)
+        sph = self._samples[2].reshape(labels.shape)
         for _ in range(4):
+            if lab is None:
+                return pt
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.where(s > 0, (hi - pt.u) / s, np.where(s < 0, (lo - pt.u) / s, np.inf))
-            tmax = float(np.min(t))
-            h = 0.5 * self.l
-            if not tmax > h:
-                return pt
-            cand = pt.u + np.arange(1, int(tmax / h) + 1)[:, None] * h * s
-            best, ph = self.best_phi(cand)
-            ok = np.flatnonzero(best >= 0)
+            h = 0.5 * float(dx.min())
+            cand = pt.u + np.arange(2, max(2, int(float(np.min(t)) / h)) + 1)[:, None] * h * s
+            k = np.rint((cand - lo) / dx - 1).astype(int)              # nearest sample (ix, iy)
+            inside = np.all((k >= 0) & (k < labels.shape[0]), axis=1)
+            ok = np.flatnonzero(inside)
+            ok = ok[labels[k[ok, 1], k[ok, 0]] == lab]
             if len(ok) == 0:
                 return pt
-            j = int(ok[-1])
-            r, u, w = self.ray_point(u0, w0, s, x0=self.x_of(cand[j], None if not self.m.has_w else float(ph[j])))
-            if not r.success or float(np.dot(u - pt.u, s)) <= h:
+            c = int(ok[-1])
+            wc = None if not self.m.has_w else float(sph[k[c, 1], k[c, 0]])
+            r, u, w = self.ray_point(u0, w0, s, x0=self.x_of(cand[c], wc))
+            if not r.success or float(np.dot(u - pt.u, s)) <= h or not self.reachable(u, w)[0]:
                 return pt
             pt = _Pt(u, w, self.model_active(r), s)
             if not self.on_boundary(u, s):
                 pt = self._outwards(pt, s) or pt
         return pt
+
+    def _sample_labels(self):
+        """The 4-connected components of the feasible samples: (labels (n, n) with -1 where
+        infeasible, the low corner of the sample box, the spacing), or (None, None, None)."""
+        if getattr(self, "_labels", None) is None:
+            if getattr(self, "_samples", None) is None:
+                return None, None, None
+            n = self.opts.samples
+            feas = self._samples[1].reshape(n, n)                       # [iy, ix]
+            lab = np.full((n, n), -1)
+            c = 0
+            for start in zip(*np.nonzero(feas)):
+                if lab[start] >= 0:
+                    continue
+                lab[start] = c
+                stack = [start]
+                while stack:
+                    a, b = stack.pop()
+                    for e in ((a + 1, b), (a - 1, b), (a, b + 1), (a, b - 1)):
+                        if 0 <= e[0] < n and 0 <= e[1] < n and feas[e] and lab[e] < 0:
+                            lab[e] = c
+                            stack.append(e)
+                c += 1
+            lo, hi = self.bbox()
+            self._labels = (lab, lo, (hi - lo) / (n + 1))               # as in feasible_samples
+        return self._labels
+
+    def _sample_label(self, u):
+        """The component label of the feasible samples around u (its 3 x 3 neighbourhood),
+        or None when there is none or more than one."""
+        labels, lo, dx = self._sample_labels()
+        if labels is None:
+            return None
+        k = np.rint((np.asarray(u, float) - lo) / dx - 1).astype(int)
+        near = labels[max(k[1] - 1, 0):max(k[1] + 2, 0), max(k[0] - 1, 0):max(k[0] + 2, 0)]
+        found = set(near[near >= 0].tolist())
+        return found.pop() if len(found) == 1 else None
 
     def _outwards(self, pt: _Pt, s):
         """Problem (i) along s from pt, repeated until no point just beyond is reachable:
@@ -747,13 +799,9 @@ class Tracer:
         n = len(pts)
         if n < 4:
             return []
-        gaps = []
-        for i in range(n):
-            a, b, c = pts[i - 1].u, pts[i].u, pts[(i + 1) % n].u
-            d_prev, d = np.hypot(*(b - a)), np.hypot(*(c - b))
-            if d > 2.0 * d_prev and d > 2.0 * self.l:
-                gaps.append(i)
-        return gaps
+        xy = np.array([p.u for p in pts])
+        d = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)          # d[i]: pts[i] -> pts[i+1]
+        return [int(i) for i in np.flatnonzero((d > 2.0 * np.roll(d, 1)) & (d > 2.0 * self.l))]
 
     def _remap(self, pts, i, delta, phi_sign):
         """Remap the section between p = pts[i] and q = pts[i+1] (2.2.5); the new points in order.
@@ -763,10 +811,9 @@ class Tracer:
         sweep counter-clockwise from p to q; from an infeasible one (inside a
         pocket of the exterior, or a void) they minimize (2.2.7) and sweep
         clockwise, so that either way the boundary is met with the workspace on
-        its left.  The new points kept are those that continue p, and those
-        that lead to q, without a jump (the rule of step (iv)) and without
-        crossing the boundary traced so far; a remaining gap between the two
-        chains is remapped in the next round.
+        its left.  Rays are swept from p onwards while they continue p along the
+        boundary (:meth:`_chain`), then from q backwards over the angles left; a
+        gap remaining between the two chains is remapped in the next round.
         """
         n = len(pts)
         p, q = pts[i], pts[(i + 1) % n]
@@ -786,48 +833,47 @@ class Tracer:
                 sweep = (a1 - a0) % (2 * math.pi) if ok else -((a0 - a1) % (2 * math.pi))
                 if not 1e-3 < abs(sweep) < 2 * math.pi - 1e-3:
                     continue
-                sub = min(delta, abs(sweep) / 6)
-                new = self.ray_sweep(u0, w0 if ok else p.w, a0, sweep, sub, sense=sense, phi_sign=phi_sign,
-                                     x0=self.x_of(p.u, p.w))[1:-1]
-                fwd = self._chain(p, new, u0, sub, others)
-                back = self._chain(q, new[::-1], u0, sub, others)
-                if fwd and back and np.hypot(*(fwd[-1].u - back[-1].u)) < 1e-9 * self.L:
-                    back = back[:-1]
-                if fwd and back and any(t is b for t in fwd for b in back):
-                    back = [b for b in back if all(b is not t for t in fwd)]
+                m = max(6, int(math.ceil(abs(sweep) / delta)))
+                ang = a0 + sweep * np.arange(1, m) / m           # increments of at most delta
+                w0 = w0 if ok else p.w
+                fwd, k = self._chain(p, u0, w0, ang, sense, phi_sign, abs(sweep) / m, others)
+                back, _ = self._chain(q, u0, w0, ang[k:][::-1], sense, phi_sign, abs(sweep) / m, others)
                 chain = fwd + back[::-1]
                 if chain:
                     self.radiating.append(tuple(map(float, u0)))
-                    for t in chain:
-                        t.s1 = _unit(t.s1)
                     return chain
         return []
 
-    def _chain(self, start: _Pt, cands, u0, step, others):
-        """The points of ``cands`` (in order) that continue ``start`` along the boundary.
+    def _chain(self, start: _Pt, u0, w0, angles, sense, phi_sign, step, others):
+        """Rays from u0 at ``angles`` (in order), each started from the previous solution,
+        while they continue ``start`` along the boundary; returns (points, rays used).
 
         The chain stops at a failed ray (a constraint violation), at a point not
         on the boundary, at a jump (step (iv): longer than twice the previous
         spacing and than four times the ray increment's arc at that distance
-        from the radiating point u0) and at a segment that would cross the
-        boundary traced so far (``others``, segments as in :meth:`_crosses`).
+        from u0) and at a segment that would cross the boundary traced so far
+        (``others``, segments as in :meth:`_crosses`).
         """
         out = []
         last, prev = start.u, 0.0
-        for t in cands:
+        x = self.x_of(start.u, start.w)
+        for k, th in enumerate(angles):
+            t = self.ray_at(u0, w0, th, x, sense, phi_sign)
             if t is None:
-                break
+                return out, k
             dstep = float(np.hypot(*(t.u - last)))
             if dstep <= 1e-9 * self.L:
                 continue
             arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
             if dstep > 2.0 * max(prev, 2.0 * arc):
-                break
-            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
-                break
+                return out, k
+            # (ray_at has checked a maximizing ray's point already)
+            if (sense < 0 and not self.on_boundary(t.u, t.s1)) or self._crosses(last, t.u, others):
+                return out, k
             out.append(t)
             last, prev = t.u, dstep
-        return out
+            x = self.x_of(t.u, t.w)
+        return out, len(angles)
 
     @staticmethod
     def _crosses(a, b, segs):
