@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
 
 __all__ = ["Leg", "JointLimit", "Manipulator", "load_model", "model_from_dict", "main"]
@@ -378,9 +378,15 @@ class Manipulator:
     joint_limits : tuple of JointLimit
     orientation : (float, float) or None    limits on phi (2.3)
     has_w : bool           False when every platform joint sits at P (no phi)
+    normal_angles : tuple of float or None
+        Only without phi: per leg, the fixed platform orientation whose normal
+        N_U (3.9) the angle xi of that leg is measured from (derived
+        fixed-orientation models of :mod:`casws.workspaces`, whose platform
+        joints are given already turned); None: N_U = G_U for every leg.
     """
 
-    def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w):
+    def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w,
+                 normal_angles=None):
         self.name = name
         self.description = description
         self.source = source
@@ -390,6 +396,13 @@ class Manipulator:
         self.joint_limits = tuple(joint_limits)
         self.orientation = orientation
         self.has_w = bool(has_w)
+        if normal_angles is not None:
+            if self.has_w:
+                raise ValueError("normal_angles are for models without an orientation coordinate")
+            if len(normal_angles) != len(self.legs):
+                raise ValueError(f"normal_angles: need one per leg ({len(self.legs)}), got {len(normal_angles)}")
+            normal_angles = tuple(float(a) for a in normal_angles)
+        self.normal_angles = normal_angles
         self._frozen = True
 
     def __setattr__(self, key, value):
@@ -489,13 +502,17 @@ class Manipulator:
 
         xi_i is the signed angle from the platform normal N_U (3.9) to S_i,
         zeta_i from the base normal G_U = (0, 1) (3.10) to S_i.  Without an
-        orientation coordinate xi is measured from G_U as well.
+        orientation coordinate xi is measured from G_U as well, or from the
+        normal at the fixed orientation ``normal_angles[i]`` of leg i.
         """
         R = self._rot(w)
-        n_u = R @ ca.DM([0.0, 1.0])       # N_U = (-sin phi, cos phi)   (3.9)
         g_u = ca.DM([0.0, 1.0])           # G_U                          (3.10)
+        if self.normal_angles is None:
+            n_us = [R @ g_u] * len(self.legs)           # N_U = (-sin phi, cos phi)   (3.9)
+        else:
+            n_us = [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]    # (3.9) at phi = a
         legs = self.leg_vectors_expr(u, w)
-        xi = [_signed_angle(n_u, d) for d in legs]      # (3.11), (3.12): scale-free in |d|
+        xi = [_signed_angle(n_u, d) for n_u, d in zip(n_us, legs)]      # (3.11), (3.12): scale-free in |d|
         zeta = [_signed_angle(g_u, d) for d in legs]    # (3.13), (3.14)
         return ca.vertcat(*xi), ca.vertcat(*zeta)
 
@@ -631,23 +648,6 @@ class Manipulator:
 
 
 # ------------------------------------------------------------------ command line
-def _protect_negative_pose(argv) -> list:
-    """argparse takes ``-90deg``, ``-pi/2`` or ``-sqrt(2)`` after ``--pose`` for options (only plain
-    negative numbers pass); a leading space keeps such number expressions positional
-    (parse_number ignores it)."""
-    argv = list(argv)
-    for i, arg in enumerate(argv):
-        if arg == "--pose":
-            for j in range(i + 1, min(i + 4, len(argv))):
-                if argv[j].startswith("-"):
-                    try:
-                        parse_number(argv[j])
-                    except ExprError:
-                        continue
-                    argv[j] = " " + argv[j]
-    return argv
-
-
 def main(argv=None) -> int:
     with one_line_warnings():
         return _main(argv)
@@ -660,7 +660,7 @@ def _main(argv=None) -> int:
     ap.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"),
                     help="print legs, margins, feasibility and det A at this pose as JSON "
                          "(PHI in radians, or with a trailing 'deg'; ignored without orientation)")
-    args = ap.parse_args(_protect_negative_pose(sys.argv[1:] if argv is None else argv))
+    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 3}))
     try:
         model = load_model(args.model)
         if args.pose is None:

@@ -104,8 +104,9 @@ class TraceOptions:
     record: list | None = None
 
 
-def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> Workspace:
-    """Trace the complete maximal workspace of a model.
+def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str = "maximal", phi=None,
+                    phi_range=None, **options) -> Workspace:
+    """Trace the complete workspace of a model: maximal, or another class of Merlet's.
 
     Parameters
     ----------
@@ -113,6 +114,12 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> 
         A model file or a loaded model.
     method : {"chord", "ray"}
     solver : {"lfopc", "ipopt"} or a Solver
+    workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
+        The class (:mod:`casws.workspaces`).
+    phi : float, optional
+        The orientation of the constant class, radians in [-pi, pi].
+    phi_range : (float, float), optional
+        [MIN, MAX] of the inclusive and total classes, radians in [-pi, pi].
     **options
         Fields of :class:`TraceOptions`.
 
@@ -121,11 +128,19 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", **options) -> 
     Workspace
         With ``complete`` False (and ``missing`` saying what) when some part
         could not be traced.
+
+    Raises
+    ------
+    ValueError
+        An unknown method or class, or orientation data that do not fit the class.
     """
     if not isinstance(model, Manipulator):
         model = load_model(model)
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    if workspace != "maximal" or phi is not None or phi_range is not None:
+        from .workspaces import trace_class      # derived models; no class-specific code in the tracer
+        return trace_class(model, workspace, phi, phi_range, method, solver, **options)
     opts = TraceOptions(**options)
     return Tracer(model, method, solver, opts).run()
 
@@ -168,6 +183,7 @@ class _Pt:
     bif: bool = False
     label: str | None = None
     pi: bool = False
+    switched: bool = False    # chord step moved to an earlier feasible point by the arc check
 
 
 class Tracer:
@@ -182,11 +198,15 @@ class Tracer:
         if not self.l > 0:
             raise ValueError("chord length must be positive")
         self._lmin = self.l            # the shortest chord used (local re-traces halve it)
+        self._chord_overrides = {}     # solver options for problem (b) in local re-traces
         sopts = dict(opts.solver_options)
         self.solver = get_solver(solver, **sopts)
         self.ray = ray_problem(model)
         self.chord = chord_problem(model)
         self.nearest = nearest_problem(model)
+        # Announced before the sample search, so that LFOPC's first compiled
+        # kernel is usually built by the time the first ray is solved.
+        self.solver.prepare((self.chord, self.ray) if method == "chord" else (self.ray,))
         self.names = model.constraint_names
         self.n_sub = 0
         self.n_fail = 0
@@ -210,8 +230,8 @@ class Tracer:
         if self.opts.progress:
             print(f"[casws {time.perf_counter() - self.t0:6.2f}s] {msg}", file=sys.stderr, flush=True)
 
-    def solve(self, problem, x0, p, kind=None):
-        r = self.solver.solve(problem, x0, p)
+    def solve(self, problem, x0, p, kind=None, overrides=None):
+        r = self.solver.solve(problem, x0, p, **overrides) if overrides else self.solver.solve(problem, x0, p)
         if self.opts.record is not None:
             self.opts.record.append((kind or problem.kind, problem, np.array(x0, float), np.array(p, float), r))
         self.n_sub += 1
@@ -406,12 +426,12 @@ class Tracer:
         p0 = self.chord.pack(ub=pt.u, s1=pt.s1, l=self.l, direction=direction, phi_sign=0.0)
         if phi_sign:
             p1 = self.chord.pack(ub=pt.u, s1=pt.s1, l=self.l, direction=direction, phi_sign=phi_sign)
-            r = self.solve(self.chord, x0, p1, "chord")
+            r = self.solve(self.chord, x0, p1, "chord", self._chord_overrides)
             if r.success:
-                r2 = self.solve(self.chord, r.x, p0, "chord")
+                r2 = self.solve(self.chord, r.x, p0, "chord", self._chord_overrides)
                 return r2 if r2.success else r2
             return r
-        return self.solve(self.chord, x0, p0, "chord")
+        return self.solve(self.chord, x0, p0, "chord", self._chord_overrides)
 
     def _point_of(self, pt: _Pt, r, direction):
         u, w = self.uw_of(r.x)
@@ -472,15 +492,18 @@ class Tracer:
             if not (r.success and r.f < best[1] - 1e-9):
                 break
             best = (self._point_of(pt, r, direction), r.f)
+            best[0].switched = True
         return best[0]
 
     # ------------------------------------------------------------ chord loop
-    def chord_loop(self, start: _Pt, direction=1.0, phi_sign=0.0, stop=None, max_steps=None):
+    def chord_loop(self, start: _Pt, direction=1.0, phi_sign=0.0, stop=None, max_steps=None, end=None):
         """Chord-trace from ``start`` (4.2.9).
 
         Forward mode (``stop`` None): until closure (4.11) or K_max, handling P-I
-        points by :meth:`_jump`.  Backward mode: until the segment just traced
-        crosses the polyline ``stop``; returns the crossing too.
+        points by :meth:`_jump`; with ``end`` (a point on the boundary ahead), until
+        a point within l of it instead of closure (a local re-trace; ``closed``
+        then says that ``end`` was reached).  Backward mode: until the segment just
+        traced crosses the polyline ``stop``; returns the crossing too.
 
         Returns
         -------
@@ -513,7 +536,17 @@ class Tracer:
                 pts = res
                 jumped = True
                 continue
-            if len(pts) > 2:
+            if new.switched and len(pts) >= 2:
+                # The first feasible point lies on another path: the two paths cross at a P-I
+                # point (4.2.6) that may lie behind cur, less than the check depth inside.
+                pts = self._pi_behind(pts, new)
+            if end is not None:
+                if float(np.hypot(*(new.u - end))) <= l:
+                    # not past the end point, nor so near it that the last chord is a sliver
+                    if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
+                        pts.append(new)
+                    return pts, True, None
+            elif len(pts) > 2:
                 d0 = float(np.hypot(*(new.u - pts[0].u)))
                 d1 = float(np.hypot(*(new.u - pts[1].u)))
                 close = (d0 <= l and d1 <= l) or (jumped and d0 <= l)    # termination (4.11)
@@ -565,6 +598,29 @@ class Tracer:
         pi_pt = _Pt(xpt, wpi, act, pts[j].s1, pi=True)
         # The backward branch reversed; outward vectors stay outward in either direction.
         return pts[:j + 1] + [pi_pt] + list(reversed(back))
+
+    def _pi_behind(self, pts, new: _Pt):
+        """After a path switch onto ``new``: the P-I point where the last point's path crosses
+        new's, by :func:`~casws.problems.pi_point_problem`.  Points past it (inside the
+        workspace) are dropped and the P-I point is appended; ``pts`` unchanged if none."""
+        cur = pts[-1]
+        need = self.m.dof - 1
+        if not self.m.has_w or len(cur.active) < need or len(new.active) < need:
+            return pts
+        sol = self._pi_solve(cur, new)
+        if sol is None:
+            return pts
+        u, w1, _ = sol
+        # the segment of the path (the last few chords, or cur -> new) nearest the P-I point
+        poly = [p.u for p in pts[-4:]] + [new.u]
+        d = [float(_dist_to_polyline(u[None], np.array(poly[j:j + 2]), closed=False)[0])
+             for j in range(len(poly) - 1)]
+        j = int(np.argmin(d))
+        if d[j] > 0.25 * self.l:
+            return pts
+        keep = len(pts) - (len(poly) - 2) + j             # points up to the segment's start
+        act = tuple(sorted(set(cur.active) | set(new.active)))
+        return pts[:keep] + [_Pt(u, w1, act, pts[keep - 1].s1, pi=True)]
 
     def _refine_pi(self, xpt, a: _Pt, b: _Pt):
         """The P-I point from the crossing of two chord polylines, refined by the least
@@ -962,7 +1018,10 @@ class Tracer:
                 return False
         return True
 
-    def _pi_between(self, a: _Pt, b: _Pt, prev, nxt):
+    def _pi_solve(self, a: _Pt, b: _Pt):
+        """The P-I point of a's and b's paths by :func:`~casws.problems.pi_point_problem`, from
+        their midpoint: (u, phi on a's path, phi on b's), or None (no crossing, one configuration
+        or infeasible)."""
         need = self.m.dof - 1
         pp = pi_point_problem(self.m, tuple(a.active[:need]), tuple(b.active[:need]))
         r = self.solve(pp, np.concatenate([0.5 * (a.u + b.u) / self.L, [a.w, b.w]]), pp.pack(), "pi_point")
@@ -974,6 +1033,13 @@ class Tracer:
             return None                                   # one configuration: not a P-I point
         if min(self.min_margins(np.vstack([u, u]), [w1, w2])) < -1e-7:
             return None
+        return u, w1, w2
+
+    def _pi_between(self, a: _Pt, b: _Pt, prev, nxt):
+        sol = self._pi_solve(a, b)
+        if sol is None:
+            return None
+        u, w1, _ = sol
         if not self._between(u, a.u, b.u, prev, nxt):
             return None
         return _Pt(u, w1, tuple(sorted(set(a.active) | set(b.active))), _unit(a.s1 + b.s1), pi=True)
@@ -1080,6 +1146,9 @@ class Tracer:
                 comp += 1
         # voids from infeasible samples inside the traced regions
         self._voids_from_samples(samples[~feas], loops)
+        loops = [(c, k, self.insert_bifurcations(pts) if (closed or len(pts) > 3) else pts, closed)
+                 for c, k, pts, closed in loops]
+        self._refine_loops(loops)
         ws = self._assemble(loops)
         bad = self._segment_check(ws)
         if bad:
@@ -1092,7 +1161,8 @@ class Tracer:
         ws.missing = list(dict.fromkeys(self.missing))
         ws.stats = {"subproblems": self.n_sub, "failed": self.n_fail, "seconds": time.perf_counter() - t0,
                     "samples": int(len(samples)), "feasible_samples": n_feas,
-                    "chord_length": self.l, "length_scale": self.L, "failures": self.failures[:20]}
+                    "chord_length": self.l, "shortest_chord": self._lmin, "length_scale": self.L,
+                    "failures": self.failures[:20]}
         self.log(f"done: {ws.n_components} components, {ws.n_voids} voids, area {ws.area:.6g}")
         return ws
 
@@ -1167,6 +1237,203 @@ class Tracer:
                         continue
                 bad.append(int(i))
         return bad
+
+    # ------------------------------------------------------- local refinement
+    #: Most halvings of the chord length in a local re-trace: down to l / 64.
+    REFINE_HALVINGS = 6
+
+    def _refine_loops(self, loops):
+        """Re-trace with shorter chords where the chord l is too long for the boundary, in place.
+
+        The thesis notes (4.2.4) that too long a chord misses whole sections of
+        the boundary.  Two signs of it are handled locally, by re-tracing the
+        stretch between two traced points with the chord halved (l/2, l/4, ...,
+        at most ``REFINE_HALVINGS`` times) until the new stretch is acceptable,
+        and splicing it in:
+
+        * outer-boundary chords closer to a void than twice their length (a
+          slit narrower than a chord, jumped over, makes a part of the outer
+          boundary look like a void).  Accepted when the stretch either keeps
+          two chords from the void (a true void) or runs once around it (the
+          "void" is then dropped); still unresolved at l / 64, it is reported
+          missing;
+        * a segment that fails the segment check (it jumps over a pocket or
+          cuts off a bulge).
+
+        A re-traced stretch is accepted only if it passes the segment check
+        and does not cross the rest of its loop.  Bifurcation points are
+        inserted (again) on the loops that changed.
+        """
+        for kind in ("outer", "void"):
+            for k in range(len(loops)):
+                if k >= len(loops) or loops[k][1] != kind or not loops[k][3] or len(loops[k][2]) < 3:
+                    continue
+                changed = self._clear_voids(loops, k) if kind == "outer" else False
+                comp, knd, pts, closed = loops[k]
+                phis = [p.w for p in pts] if self.m.has_w else None
+                for i in sorted(self._bad_segments(np.array([p.u for p in pts]), phis, 0.25 * self.l), reverse=True):
+                    res = self._retrace(pts, i, i + 1)
+                    if res is not None:
+                        pts, changed = res[0], True
+                if changed:
+                    loops[k] = (comp, knd, self.insert_bifurcations(pts), closed)
+
+    def _trace_between(self, a: _Pt, b: _Pt, l, budget):
+        """The points strictly between boundary points a and b, chord-traced with chord l
+        (counter-clockwise, at most ``budget`` steps); None if b is not reached."""
+        l0, nmiss = self.l, len(self.missing)
+        self.l = l
+        if self.solver.name == "lfopc":
+            # LFOPC scales f by DELTA / |grad f| = (l/L)^2 (times a constant), and its gradient
+            # test is absolute: with a shorter chord it stops short on a path where phi moves
+            # much for little omega.  Its tolerance follows that scale.
+            self._chord_overrides = {"eps_g": self.solver.opts["eps_g"] * (l / l0) ** 2}
+        try:
+            steps = min(self.opts.k_max, int(budget / l) + 100)
+            sub, reached, _ = self.chord_loop(replace(a), 1.0, 0.0, max_steps=steps, end=b.u)
+        finally:
+            self.l = l0
+            self._chord_overrides = {}
+            del self.missing[nmiss:]          # a failed attempt is not a result: the checks decide
+        return sub[1:] if reached else None
+
+    def _retrace(self, pts, i0, i1, accept=None):
+        """Re-trace the stretch of a closed loop between pts[i0] and pts[i1] (indices taken
+        modulo the length, i0 < i1) with chords l/2, l/4, ...
+
+        Returns ``(new_pts, lh)`` for the first chord lh whose stretch passes the
+        segment check, does not cross the rest of the loop and satisfies
+        ``accept(new_pts, stretch_indices, lh)``; None if none does.  The new
+        loop may start elsewhere than ``pts`` (a stretch through the start is
+        rotated first).
+        """
+        n = len(pts)
+        if i1 >= n:                                    # rotate so that the stretch does not wrap
+            pts = pts[i0:] + pts[:i0]
+            i0, i1 = 0, i1 - i0
+        a, b = pts[i0], pts[i1 % n]
+        xy = np.array([p.u for p in pts] + [pts[0].u])
+        budget = 2.0 * float(np.hypot(*np.diff(xy, axis=0).T).sum())     # twice the perimeter
+        for h in range(1, self.REFINE_HALVINGS + 1):
+            lh = self.l / 2 ** h
+            sub = self._trace_between(a, b, lh, budget)
+            if sub is None:
+                continue
+            cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
+            idx = np.arange(i0, i0 + len(sub) + 1)
+            cxy = np.array([p.u for p in cand])
+            phis = [p.w for p in cand] if self.m.has_w else None
+            if self._bad_segments(cxy, phis, 0.25 * lh, idx=idx) or self._self_crossing(cxy, idx):
+                continue
+            if accept is not None and not accept(cand, idx, lh):
+                continue
+            self.log(f"  boundary from ({a.u[0]:.4g}, {a.u[1]:.4g}) to ({b.u[0]:.4g}, {b.u[1]:.4g}) re-traced "
+                     f"with l = {lh:.4g}: {len(sub)} points")
+            self._lmin = min(self._lmin, lh)
+            return cand, lh
+        return None
+
+    @staticmethod
+    def _self_crossing(xy, idx):
+        """True if a segment xy[i] -> xy[i+1] (i in idx) of a closed loop crosses a
+        non-adjacent segment of the loop."""
+        n = len(xy)
+        a, b = xy, np.roll(xy, -1, axis=0)
+        for i in np.asarray(idx, int) % n:
+            j = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
+            p, r = a[i], b[i] - a[i]
+            q, s = a[j], b[j] - a[j]
+            den = r[0] * s[:, 1] - r[1] * s[:, 0]
+            ok = np.abs(den) > 1e-300
+            w = q - p
+            t = np.where(ok, (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / np.where(ok, den, 1.0), -1.0)
+            v = np.where(ok, (w[:, 0] * r[1] - w[:, 1] * r[0]) / np.where(ok, den, 1.0), -1.0)
+            if np.any(ok & (t > 1e-9) & (t < 1 - 1e-9) & (v > 1e-9) & (v < 1 - 1e-9)):
+                return True
+        return False
+
+    def _clearance(self, xy, idx, voids):
+        """Distance of each segment xy[i] -> xy[i+1] (i in idx) of a closed loop to the void polylines."""
+        n = len(xy)
+        idx = np.asarray(idx, int) % n
+        out = np.full(len(idx), np.inf)
+        for v in voids:
+            d = [min(_dist_to_polyline(v, xy[[i, (i + 1) % n]], closed=False).min(),
+                     _dist_to_polyline(xy[[i, (i + 1) % n]], v).min()) for i in idx]
+            out = np.minimum(out, d)
+        return out
+
+    def _clear_voids(self, loops, k):
+        """Re-trace the stretches of the outer boundary loops[k] whose chords pass closer to a
+        void of the same component than twice their length (see :meth:`_refine_loops`);
+        voids the boundary comes to run around are dropped.  Returns True if it changed."""
+        comp = loops[k][0]
+        changed = False
+        for _ in range(self.opts.max_voids):
+            voids = [(j, np.array([p.u for p in lp])) for j, (c, kd, lp, _) in enumerate(loops)
+                     if c == comp and kd == "void"]
+            pts = loops[k][2]
+            xy = np.array([p.u for p in pts])
+            n = len(xy)
+            if not voids or n < 3:
+                break
+            seg = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+            close = np.flatnonzero(self._clearance(xy, range(n), [v for _, v in voids]) < 2.0 * seg)
+            if len(close) == 0:
+                break
+            # the run of consecutive close chords through the first one, and one chord beyond each end
+            i0, i1 = int(close[0]), int(close[0])
+            while (i1 + 1) % n in close and i1 - i0 < n - 2:
+                i1 += 1
+            while (i0 - 1) % n in close and i1 - i0 < n - 2:
+                i0 -= 1
+            i0 -= 1
+            i1 += 2
+            if i0 < 0:
+                i0, i1 = i0 + n, i1 + n
+
+            def accept(cand, idx, lh):
+                others = [lp for lp in loops if lp[2] is not pts]
+                trial = others + [(comp, "outer", cand, True)]
+                left = [v for j, v in voids if self._void_inside(loops[j][2], trial, comp)]
+                if any(self._void_winding(loops[j][2], trial, comp) < 0 for j, _ in voids):
+                    return False                          # ran around a void twice
+                return bool(not left or self._clearance(np.array([p.u for p in cand]), idx, left).min() >= 2 * lh)
+
+            res = self._retrace(pts, i0, i1, accept)
+            if res is None:
+                self.missing.append(f"the boundary near ({xy[close[0]][0]:.4g}, {xy[close[0]][1]:.4g}) passes within "
+                                    f"two chords of a void, and no chord down to l/{2 ** self.REFINE_HALVINGS} "
+                                    f"resolves whether a slit joins them")
+                break
+            loops[k] = (comp, loops[k][1], res[0], loops[k][3])
+            changed = True
+            loops[:] = [lp for j, lp in enumerate(loops) if not (lp[1] == "void" and lp[0] == comp
+                                                                  and not self._void_inside(lp[2], loops, comp))]
+            k = next(j for j, lp in enumerate(loops) if lp[2] is res[0])
+            # done when every chord keeps two chords from what is left of the voids; else the
+            # next pass takes the next stretch
+            nxy = np.array([p.u for p in res[0]])
+            left = [np.array([p.u for p in lp]) for c, kd, lp, _ in loops if c == comp and kd == "void"]
+            if np.all(self._clearance(nxy, range(len(nxy)), left) >= 2 * np.hypot(*(np.roll(nxy, -1, axis=0) - nxy).T)):
+                break
+        return changed
+
+    def _void_winding(self, vpts, loops, comp):
+        """Winding number, about most of a void's hole (probes just right of its segments), of
+        the outer boundary of its component (1: inside it, 0: outside, < 0: run around twice)."""
+        xy = np.array([p.u for p in vpts])
+        d = np.roll(xy, -1, axis=0) - xy
+        probe = xy + 0.5 * d + 0.25 * np.column_stack([d[:, 1], -d[:, 0]])    # right of the segment: the hole
+        wn = np.zeros(len(xy), dtype=int)
+        for c, k, lp, _ in loops:
+            if c == comp and k == "outer":
+                wn += winding(np.array([p.u for p in lp]), probe)
+        return int(np.median(wn))
+
+    def _void_inside(self, vpts, loops, comp):
+        """True when a void lies inside the outer boundary of its component."""
+        return self._void_winding(vpts, loops, comp) > 0
 
     def _uncovered(self, pts, loops):
         """Indices of points outside every traced region and away from every traced loop."""
@@ -1251,9 +1518,7 @@ class Tracer:
 
     def _assemble(self, loops) -> Workspace:
         out = []
-        for comp, kind, pts, closed in loops:
-            if closed or len(pts) > 3:
-                pts = self.insert_bifurcations(pts)
+        for comp, kind, pts, closed in loops:      # bifurcation points already inserted (run)
             bps = []
             for p in pts:
                 legs = self.m.legs_at(p.u[0], p.u[1], 0.0 if p.w is None else p.w)
