@@ -677,9 +677,10 @@ class Tracer:
         if not r.success:
             return None
         pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
-        if sense > 0 and not self.on_boundary(u, s):
-            # a local maximum inside the workspace: go on outwards along the ray
-            pt2 = self._outwards(pt, s)
+        if not self.on_boundary(u, pt.s1):
+            # a local maximum (minimum) inside the workspace, optimal in (u, phi) but not in u
+            # alone: go on along the ray, outwards (towards u0)
+            pt2 = self._outwards(pt, pt.s1)
             if pt2 is not None:
                 pt = pt2
         if farthest and sense > 0:
@@ -822,7 +823,8 @@ class Tracer:
         A section is taken as missed when the jump rule of step (iv) fires, when a
         ray failed next to it, or when the segment fails the boundary check
         (:meth:`_bad_segments`: a point a little inside is not reachable, or one
-        a little outside is).  Each is remapped from a new radiating point
+        a little outside is) or strays from the boundary by more than
+        ``RAY_TOL`` (:meth:`_coarse_segments`).  Each is remapped from a new radiating point
         (:meth:`_remap`) and merged in order (step (iii)).  A section remapped
         without finding anything is not tried again; after ``RAY_ROUNDS``
         rounds the segment check of :meth:`run` decides what is still missing.
@@ -836,7 +838,9 @@ class Tracer:
             key = [(id(pts[i]), id(pts[(i + 1) % n])) for i in range(n)]
             todo = [i for i in range(n) if key[i] not in passed]
             phis = [p.w for p in pts] if self.m.has_w else None
-            bad = set(self._bad_segments(np.array([p.u for p in pts]), phis, 0.25 * self.l, idx=todo))
+            xy = np.array([p.u for p in pts])
+            bad = set(self._bad_segments(xy, phis, 0.25 * self.l, idx=todo))
+            bad |= set(self._coarse_segments(xy, phis, [i for i in todo if i not in bad]))
             passed.update(key[i] for i in todo if i not in bad)
             gaps = bad | set(self._missed_sections(pts)) | {i for i in range(n) if key[i] in suspect}
             gaps = sorted((i for i in gaps if key[i] not in tried), reverse=True)
@@ -849,6 +853,37 @@ class Tracer:
                     pts = pts[:i + 1] + new + pts[i + 1:]               # step (iii): merge in order
         self.log(f"  modified ray method: sections still missing after {self.RAY_ROUNDS} rounds of remapping")
         return pts
+
+    #: Largest distance, as a fraction of the loop's extent, by which the boundary may stray
+    #: from the middle of a traced segment (issue 4 allows 1% of the diameter anywhere).
+    RAY_TOL = 1e-3
+
+    def _coarse_segments(self, xy, phis, idx):
+        """Indices i in ``idx`` of segments xy[i] -> xy[i+1] whose middle is farther than
+        ``RAY_TOL`` of the extent from the boundary: the point that far inside (left) is not
+        reachable, or the point that far outside is.  Only segments longer than four times
+        that distance are tested (shorter ones cannot stray farther than the check of
+        :meth:`_bad_segments` allows)."""
+        idx = np.asarray(idx, int)
+        if len(idx) == 0:
+            return []
+        tol = self.RAY_TOL * float(np.max(np.ptp(xy, axis=0)))
+        d = np.roll(xy, -1, axis=0)[idx] - xy[idx]
+        ln = np.hypot(d[:, 0], d[:, 1])
+        keep = ln > 4.0 * tol
+        idx, d, ln = idx[keep], d[keep], ln[keep]
+        if len(idx) == 0:
+            return []
+        nrm = np.column_stack([-d[:, 1], d[:, 0]]) / ln[:, None]          # left normal: inside
+        mid = xy[idx] + 0.5 * d
+        inner, _ = self.best_phi(mid + tol * nrm)
+        outer, _ = self.best_phi(mid - tol * nrm)
+        bad = []
+        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
+            hint = None if phis is None else [phis[idx[k]], phis[(idx[k] + 1) % len(xy)]]
+            if not self.reachable(mid[k] + tol * nrm[k], hint)[0] or self.reachable(mid[k] - tol * nrm[k], hint)[0]:
+                bad.append(int(idx[k]))
+        return bad
 
     def _missed_sections(self, pts):
         """Step (iv) of 2.2.8: a jump greater than twice the previous spacing."""
@@ -923,8 +958,7 @@ class Tracer:
             arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
             if dstep > 2.0 * max(prev, 2.0 * arc):
                 return out, k
-            # (ray_at has checked a maximizing ray's point already)
-            if (sense < 0 and not self.on_boundary(t.u, t.s1)) or self._crosses(last, t.u, others):
+            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
                 return out, k
             out.append(t)
             last, prev = t.u, dstep
@@ -1182,6 +1216,15 @@ class Tracer:
             bad += [(xy[i], xy[(i + 1) % len(xy)]) for i in self._bad_segments(xy, phis, 0.25 * self._lmin)]
         return bad
 
+    def _phi_tol(self):
+        """How far below zero the best sampled margin of a point may be while the point is
+        reachable in an orientation window between the samples: a margin rises by at most
+        its phi-derivative, below 1 + |p_i| / l_i, times half the sample spacing."""
+        if not self.m.has_w:
+            return 0.0
+        lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
+        return lip * math.pi / self.opts.phi_samples
+
     def _bad_segments(self, xy, phis, lmin, idx=None):
         """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.
 
@@ -1206,15 +1249,8 @@ class Tracer:
         off = 0.25 * ln[sel, None]
         inner, _ = self.best_phi(mid + off * nrm)
         outer, _ = self.best_phi(mid - off * nrm)
-        # Between sampled orientations a margin rises by at most its phi-derivative, below
-        # 1 + |p_i| / l_i, times half the spacing: an outside point whose best sample is nearer
-        # zero than that may be reachable in a narrow orientation window; the full search decides.
-        tol = 0.0
-        if self.m.has_w:
-            lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
-            tol = lip * math.pi / self.opts.phi_samples
         bad = []
-        for k in np.flatnonzero((inner < 0) | (outer >= -tol)):
+        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
             i = sel[k]
             # Refine the doubtful ones with the full orientation search, at a quarter and at
             # a twentieth of the segment: near a corner or in a cusp thinner than a quarter

@@ -16,7 +16,7 @@ import pytest
 from casws.grid import annuli_area, membership
 from casws.model import load_model
 from casws.result import Workspace, shoelace, winding
-from casws.tracing import _dist_to_polyline
+from casws.tracing import TraceOptions, Tracer, _dist_to_polyline
 
 from conftest import MODELS
 
@@ -185,13 +185,44 @@ def test_backends_trace_the_same_boundary(traced, stem):
 
 
 @pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
-@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex"])
+@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M3_C", "merlet_M3_C_fig5-2",
+                                  "merlet_M2_centroid"])
 def test_ray_method_against_grid_reference(traced, grid_reference, stem, solver):
+    # merlet_M3_C (a C-shaped workspace, Figure 5-7), merlet_M2_centroid and merlet_M3_C_fig5-2
+    # (whose radiating point sees the void first) have type (ii) non-convexity (2.2.4): missed
+    # sections must be remapped from new radiating points.
     ws = traced(stem, method="ray", solver=solver)
     ref = grid_reference(stem)
     assert ws.complete, ws.missing
     assert ws.n_components == ref.n_components and ws.n_voids == ref.n_voids
     assert ws.area == pytest.approx(ref.area, rel=5e-3)
+    diam = ws.diameter
+    xy = np.vstack([lp.xy for lp in ws.loops])
+    model = load_model(MODELS / f"{stem}.yaml")
+    assert membership(model, xy[:, 0], xy[:, 1], tol=1e-6 * diam).all()
+    ref_xy = np.vstack([np.asarray(lp["points"]) for lp in ref.loops])
+    d_to_traced = np.min([_dist_to_polyline(ref_xy, lp.xy) for lp in ws.loops], axis=0)
+    assert d_to_traced.max() <= 1e-2 * diam
+
+
+def test_ray_remapping_completes_merlet_M3_C(grid_reference):
+    # From one radiating point the rays see only part of the C-shaped boundary: the sweep of
+    # step (ii) alone fails the boundary check (or the jump rule of step (iv)); after the
+    # automatic remapping (2.14)-(2.15) every segment passes and the area is the grid's.
+    model = load_model(MODELS / "merlet_M3_C.yaml")
+    tr = Tracer(model, "ray", "lfopc", TraceOptions())
+    tr.feasible_samples()
+    u0, w0 = tr.radiating_point()
+    delta = math.radians(tr.opts.ray_step)
+    first, _ = tr._drop_failed(tr.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, farthest=True))
+    xy = np.array([p.u for p in first])
+    assert tr._bad_segments(xy, [p.w for p in first], 0.25 * tr.l) or tr._missed_sections(first)
+    assert abs(shoelace(xy) / grid_reference("merlet_M3_C").area - 1.0) > 5e-3
+    pts, closed = tr.ray_loop(u0, w0)
+    xy = np.array([p.u for p in pts])
+    assert closed and not tr._bad_segments(xy, [p.w for p in pts], 0.25 * tr.l)
+    assert len(tr.radiating) > 1                      # new radiating points were used
+    assert shoelace(xy) == pytest.approx(grid_reference("merlet_M3_C").area, rel=5e-3)
 
 
 @pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
