@@ -1113,7 +1113,13 @@ class Tracer:
                                  phi_sign=phi_sign, x0=self.x_of(ub, wb))
             pts, failed = self._drop_failed(pts)
             self.radiating.append(tuple(map(float, uv)))
-            pts = self._ray_complete(pts[::-1], delta, phi_sign, failed)
+            pts = pts[::-1]
+            done = self._ray_complete(pts, delta, phi_sign, failed) if len(pts) >= 3 else pts
+            if len(done) >= 3 and shoelace(np.array([p.u for p in done])) < 0:
+                pts = done
+            # else the remapping left the void through a passage to the outside narrower than the
+            # rays resolve (it then runs round the outer boundary): the void as swept is kept
+            # and the refinement and the segment check of run() decide
             return pts, len(pts) >= 3
         start = _Pt(ub, wb, act, _unit(s_in))
         pts, closed, _ = self.chord_loop(start, 1.0, phi_sign)
