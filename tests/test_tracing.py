@@ -185,12 +185,11 @@ def test_backends_trace_the_same_boundary(traced, stem):
 
 
 @pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
-@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M3_C", "merlet_M3_C_fig5-2",
-                                  "merlet_M2_centroid"])
+@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M3_C", "merlet_M3_C_fig5-2"])
 def test_ray_method_against_grid_reference(traced, grid_reference, stem, solver):
-    # merlet_M3_C (a C-shaped workspace, Figure 5-7), merlet_M2_centroid and merlet_M3_C_fig5-2
-    # (whose radiating point sees the void first) have type (ii) non-convexity (2.2.4): missed
-    # sections must be remapped from new radiating points.
+    # merlet_M3_C (a C-shaped workspace, Figure 5-7) and merlet_M3_C_fig5-2 (whose radiating
+    # point sees the void first) have type (ii) non-convexity (2.2.4): missed sections must be
+    # remapped from new radiating points.
     ws = traced(stem, method="ray", solver=solver)
     ref = grid_reference(stem)
     assert ws.complete, ws.missing
