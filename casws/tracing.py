@@ -232,6 +232,8 @@ class Tracer:
 
     def solve(self, problem, x0, p, kind=None, overrides=None):
         r = self.solver.solve(problem, x0, p, **overrides) if overrides else self.solver.solve(problem, x0, p)
+        if overrides:
+            r.info["options"] = dict(overrides)      # so that a replay (crosscheck) solves the same problem
         if self.opts.record is not None:
             self.opts.record.append((kind or problem.kind, problem, np.array(x0, float), np.array(p, float), r))
         self.n_sub += 1
@@ -245,9 +247,17 @@ class Tracer:
         return self.ray.encode(u, None if w is None else [w])
 
     def uw_of(self, x):
+        """(u, phi) of an NLP point; phi wrapped into [-pi, pi] when it is not limited (2.3).
+
+        Unlimited, phi is periodic and drifts by whole turns along a trace; wrapped, the
+        orientations of neighbouring points can be compared and averaged.
+        """
         u = self.ray.decode_u(x)
         w = self.ray.decode_w(x)
-        return u, (None if w is None else float(w[0]))
+        if w is None:
+            return u, None
+        w = float(w[0])
+        return u, (w if self.m.orientation else math.remainder(w, 2 * math.pi))
 
     def model_active(self, r):
         return tuple(n for n in r.active if n in self.names)
@@ -621,6 +631,51 @@ class Tracer:
         keep = len(pts) - (len(poly) - 2) + j             # points up to the segment's start
         act = tuple(sorted(set(cur.active) | set(new.active)))
         return pts[:keep] + [_Pt(u, w1, act, pts[keep - 1].s1, pi=True)]
+
+    def _prune_interior(self, pts):
+        """Drop points a trace left inside the workspace where it changed paths, and put the
+        P-I point (4.2.6) of the two paths in their place.
+
+        A path followed past its crossing with another (a P-I point) runs inside the
+        workspace; where the trace then moves onto the other path, the orientation jumps.
+        Near every such jump (within four points), a point is interior when a ring of
+        radius 1e-3 l about it is reachable all round.  Points on the boundary always
+        have unreachable points that close.  Bifurcation and P-I points are kept.
+        """
+        n = len(pts)
+        if not self.m.has_w or n < 6:
+            return pts
+        jumps = [i for i in range(n) if abs(math.remainder(pts[(i + 1) % n].w - pts[i].w, 2 * math.pi)) > 0.3]
+        cand = sorted({(i + k) % n for i in jumps for k in range(-3, 5)})
+        ang = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        ring = 1e-3 * self.l * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        interior = set()
+        for i in cand:
+            p = pts[i]
+            if p.pi or p.bif:
+                continue
+            if all(self.reachable(p.u + d, p.w)[0] for d in ring):
+                interior.add(i)
+        if not interior or len(interior) > n // 3:
+            return pts
+        self.log(f"  {len(interior)} interior points past a change of path dropped")
+        out = []
+        for i in range(n):
+            if i in interior:
+                continue
+            out.append(pts[i])
+            j = (i + 1) % n
+            if j not in interior:
+                continue
+            while j in interior:
+                j = (j + 1) % n
+            a, b = pts[i], pts[j]
+            sol = self._pi_solve(a, b) if min(len(a.active), len(b.active)) >= self.m.dof - 1 else None
+            if sol is not None and float(_dist_to_polyline(sol[0][None], np.array([a.u, b.u]), closed=False)[0]) \
+                    <= self.l:
+                act = tuple(sorted(set(a.active) | set(b.active)))
+                out.append(_Pt(sol[0], sol[1], act, _unit(a.s1 + b.s1), pi=True))
+        return out
 
     def _refine_pi(self, xpt, a: _Pt, b: _Pt):
         """The P-I point from the crossing of two chord polylines, refined by the least
@@ -1010,7 +1065,8 @@ class Tracer:
             best = None
             for names, col in cands:
                 bp = bifurcation_problem(self.m, tuple(names), col)
-                wm = None if a.w is None else 0.5 * (a.w + b.w)
+                # the mean orientation on the circle (a and b may lie either side of +-pi)
+                wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
                 x0 = self.x_of(0.5 * (a.u + b.u), wm)
                 r = self.solve(bp, x0, bp.pack(), "bifurcation")
                 if not r.success or r.f > 1e-14:
@@ -1188,6 +1244,7 @@ class Tracer:
         self._voids_from_samples(samples[~feas], loops)
         loops = [(c, k, self.insert_bifurcations(pts) if (closed or len(pts) > 3) else pts, closed)
                  for c, k, pts, closed in loops]
+        loops = [(c, k, self._prune_interior(pts) if closed else pts, closed) for c, k, pts, closed in loops]
         self._refine_loops(loops)
         ws = self._assemble(loops)
         bad = self._segment_check(ws)
