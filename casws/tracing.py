@@ -326,8 +326,10 @@ class Tracer:
         """(True, phi) if a configuration with working point u satisfies every constraint.
 
         Tries ``phi_samples`` orientations, then refines twice around the best
-        one (a feasible orientation window narrower than the sample spacing is
-        still found when the best sample is close to feasible).
+        one and the best three local maxima of the samples (a feasible
+        orientation window narrower than the sample spacing is still found when
+        a sample near it is close to feasible, even if another orientation
+        range has a better sample).
         """
         u = np.asarray(u, float)
         if not self.m.has_w:
@@ -339,18 +341,23 @@ class Tracer:
         k = int(np.argmax(mm))
         if mm[k] >= 0:
             return True, float(ph[k])
-        step = 2 * math.pi / self.opts.phi_samples
-        best_phi, best = float(ph[k]), float(mm[k])
+        K = self.opts.phi_samples
+        step = 2 * math.pi / K
+        reg = mm[:K]
+        peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
+        cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
+        phc, val = ph[cen].astype(float), mm[cen].astype(float)
         for _ in range(2):
-            loc = best_phi + np.linspace(-step, step, 21)
-            m2 = self.min_margins(np.repeat(u[None], len(loc), axis=0), loc)
-            j = int(np.argmax(m2))
-            if m2[j] > best:
-                best_phi, best = float(loc[j]), float(m2[j])
-            if best >= 0:
-                return True, best_phi
+            loc = phc[:, None] + np.linspace(-step, step, 21)[None, :]
+            m2 = self.min_margins(np.repeat(u[None], loc.size, axis=0), loc.ravel()).reshape(loc.shape)
+            j = np.argmax(m2, axis=1)
+            better = m2[np.arange(len(j)), j] > val
+            phc = np.where(better, loc[np.arange(len(j)), j], phc)
+            val = np.where(better, m2[np.arange(len(j)), j], val)
+            if val.max() >= 0:
+                return True, float(phc[np.argmax(val)])
             step /= 10
-        return False, best_phi
+        return False, float(phc[np.argmax(val)])
 
     # ------------------------------------------------------------- samples
     def bbox(self):
@@ -738,6 +745,17 @@ class Tracer:
             pt2 = self._outwards(pt, pt.s1)
             if pt2 is not None:
                 pt = pt2
+        e = 1e-3 * self.l
+        for _ in range(3):
+            # A solution on a path that runs inside the workspace (past a P-I point, 4.2.6): a
+            # point just beyond is reachable at another orientation; solve again from there.
+            ok, wj = self.reachable(pt.u + e * pt.s1, pt.w)
+            if not ok:
+                break
+            r2, u2, w2 = self.ray_point(u0, w0, s, x0=self.x_of(pt.u + e * pt.s1, wj), sense=sense)
+            if not r2.success or float(np.dot(u2 - pt.u, pt.s1)) <= 0.0:
+                break
+            pt = _Pt(u2, w2, self.model_active(r2), pt.s1)
         if farthest and sense > 0:
             pt = self._farthest(u0, w0, pt, s)
         return pt
