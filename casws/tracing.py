@@ -326,8 +326,10 @@ class Tracer:
         """(True, phi) if a configuration with working point u satisfies every constraint.
 
         Tries ``phi_samples`` orientations, then refines twice around the best
-        one (a feasible orientation window narrower than the sample spacing is
-        still found when the best sample is close to feasible).
+        one and the best three local maxima of the samples (a feasible
+        orientation window narrower than the sample spacing is still found when
+        a sample near it is close to feasible, even if another orientation
+        range has a better sample).
         """
         u = np.asarray(u, float)
         if not self.m.has_w:
@@ -339,18 +341,23 @@ class Tracer:
         k = int(np.argmax(mm))
         if mm[k] >= 0:
             return True, float(ph[k])
-        step = 2 * math.pi / self.opts.phi_samples
-        best_phi, best = float(ph[k]), float(mm[k])
+        K = self.opts.phi_samples
+        step = 2 * math.pi / K
+        reg = mm[:K]
+        peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
+        cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
+        phc, val = ph[cen].astype(float), mm[cen].astype(float)
         for _ in range(2):
-            loc = best_phi + np.linspace(-step, step, 21)
-            m2 = self.min_margins(np.repeat(u[None], len(loc), axis=0), loc)
-            j = int(np.argmax(m2))
-            if m2[j] > best:
-                best_phi, best = float(loc[j]), float(m2[j])
-            if best >= 0:
-                return True, best_phi
+            loc = phc[:, None] + np.linspace(-step, step, 21)[None, :]
+            m2 = self.min_margins(np.repeat(u[None], loc.size, axis=0), loc.ravel()).reshape(loc.shape)
+            j = np.argmax(m2, axis=1)
+            better = m2[np.arange(len(j)), j] > val
+            phc = np.where(better, loc[np.arange(len(j)), j], phc)
+            val = np.where(better, m2[np.arange(len(j)), j], val)
+            if val.max() >= 0:
+                return True, float(phc[np.argmax(val)])
             step /= 10
-        return False, best_phi
+        return False, float(phc[np.argmax(val)])
 
     # ------------------------------------------------------------- samples
     def bbox(self):
@@ -693,42 +700,140 @@ class Tracer:
         return xpt, (w if ok else a.w)
 
     # ------------------------------------------------------------- ray sweep
-    def ray_sweep(self, u0, w0, theta0, sweep, delta, sense=1.0, phi_sign=0.0, x0=None):
+    def ray_sweep(self, u0, w0, theta0, sweep, delta, sense=1.0, phi_sign=0.0, x0=None, farthest=False):
         """Problem (i) at increments delta from theta0 through ``sweep`` radians (2.2.8 step ii).
 
-        Each problem starts from the previous solution.  Returns a list of
-        _Pt (None where the ray failed).
+        Each problem starts from the previous solution (:meth:`ray_at`).
+        Returns a list of _Pt (None where the ray failed).
         """
         n = max(1, int(round(abs(sweep) / delta)))
         step = math.copysign(delta, sweep)
         out = []
         x = self.x_of(u0, w0) if x0 is None else x0
         for k in range(n + (0 if abs(abs(sweep) - 2 * math.pi) < 1e-9 else 1)):
-            th = theta0 + k * step
-            s = np.array([math.cos(th), math.sin(th)])
-            r, u, w = self.ray_point(u0, w0, s, x0=x, sense=sense)
-            ps = phi_sign if (r.success and self.redundant(self.model_active(r))) else 0.0
-            if ps:   # (5.8), then polish with the plain objective
-                r1, _, _ = self.ray_point(u0, w0, s, x0=r.x, sense=sense, phi_sign=ps)
-                if r1.success:
-                    r2, _, _ = self.ray_point(u0, w0, s, x0=r1.x, sense=sense)
-                    if r2.success:
-                        r = r2
-                        u, w = self.uw_of(r.x)
-            if not r.success:
-                r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
-            if not r.success:
-                out.append(None)
-                continue
-            pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
-            if sense > 0 and not self.on_boundary(u, s):
-                # a local maximum inside the workspace: go on outwards along the ray
-                pt2 = self._outwards(pt, s)
-                if pt2 is not None:
-                    pt = pt2
+            pt = self.ray_at(u0, w0, theta0 + k * step, x, sense, phi_sign, farthest)
             out.append(pt)
-            x = self.x_of(pt.u, pt.w)
+            if pt is not None:
+                x = self.x_of(pt.u, pt.w)
         return out
+
+    def ray_at(self, u0, w0, th, x, sense=1.0, phi_sign=0.0, farthest=False):
+        """Problem (i) (or the minimizing problem of 2.2.7, ``sense`` -1) on the ray from u0 at
+        angle th, started from x; the boundary point as a _Pt, or None when the ray fails.
+
+        With ``farthest``, a solution with reachable points farther out on its
+        ray is moved out to the farthest (:meth:`_farthest`).
+        """
+        s = np.array([math.cos(th), math.sin(th)])
+        r, u, w = self.ray_point(u0, w0, s, x0=x, sense=sense)
+        ps = phi_sign if (r.success and self.redundant(self.model_active(r))) else 0.0
+        if ps:   # (5.8), then polish with the plain objective
+            r1, _, _ = self.ray_point(u0, w0, s, x0=r.x, sense=sense, phi_sign=ps)
+            if r1.success:
+                r2, _, _ = self.ray_point(u0, w0, s, x0=r1.x, sense=sense)
+                if r2.success:
+                    r = r2
+                    u, w = self.uw_of(r.x)
+        if not r.success:
+            r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
+        if not r.success:
+            return None
+        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
+        if not self.on_boundary(u, pt.s1):
+            # a local maximum (minimum) inside the workspace, optimal in (u, phi) but not in u
+            # alone: go on along the ray, outwards (towards u0)
+            pt2 = self._outwards(pt, pt.s1)
+            if pt2 is not None:
+                pt = pt2
+        e = 1e-3 * self.l
+        for _ in range(3):
+            # A solution on a path that runs inside the workspace (past a P-I point, 4.2.6): a
+            # point just beyond is reachable at another orientation; solve again from there.
+            ok, wj = self.reachable(pt.u + e * pt.s1, pt.w)
+            if not ok:
+                break
+            r2, u2, w2 = self.ray_point(u0, w0, s, x0=self.x_of(pt.u + e * pt.s1, wj), sense=sense)
+            if not r2.success or float(np.dot(u2 - pt.u, pt.s1)) <= 0.0:
+                break
+            pt = _Pt(u2, w2, self.model_active(r2), pt.s1)
+        if farthest and sense > 0:
+            pt = self._farthest(u0, w0, pt, s)
+        return pt
+
+    def _farthest(self, u0, w0, pt: _Pt, s):
+        """The farthest boundary point of pt's component on the ray from u0 along s.
+
+        Problem (i) asks for the global maximum (2.2.4); a local one, on a void
+        (2.2.7) or on a nearer fold of the boundary, has feasible samples of the
+        same component (:meth:`_sample_label`) farther out on the ray.  Problem
+        (i) is then solved again from the farthest of them.  Samples of another
+        component (a separate part of the workspace) are not followed.
+        """
+        labels, lo, dx = self._sample_labels()
+        if labels is None:
+            return pt
+        lab = self._sample_label(pt.u)
+        hi = lo + dx * (labels.shape[0] + 1)
+        sph = self._samples[2].reshape(labels.shape)
+        for _ in range(4):
+            if lab is None:
+                return pt
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.where(s > 0, (hi - pt.u) / s, np.where(s < 0, (lo - pt.u) / s, np.inf))
+            h = 0.5 * float(dx.min())
+            cand = pt.u + np.arange(2, max(2, int(float(np.min(t)) / h)) + 1)[:, None] * h * s
+            k = np.rint((cand - lo) / dx - 1).astype(int)              # nearest sample (ix, iy)
+            inside = np.all((k >= 0) & (k < labels.shape[0]), axis=1)
+            ok = np.flatnonzero(inside)
+            ok = ok[labels[k[ok, 1], k[ok, 0]] == lab]
+            if len(ok) == 0:
+                return pt
+            c = int(ok[-1])
+            wc = None if not self.m.has_w else float(sph[k[c, 1], k[c, 0]])
+            r, u, w = self.ray_point(u0, w0, s, x0=self.x_of(cand[c], wc))
+            if not r.success or float(np.dot(u - pt.u, s)) <= h or not self.reachable(u, w)[0]:
+                return pt
+            pt = _Pt(u, w, self.model_active(r), s)
+            if not self.on_boundary(u, s):
+                pt = self._outwards(pt, s) or pt
+        return pt
+
+    def _sample_labels(self):
+        """The 4-connected components of the feasible samples: (labels (n, n) with -1 where
+        infeasible, the low corner of the sample box, the spacing), or (None, None, None)."""
+        if getattr(self, "_labels", None) is None:
+            if getattr(self, "_samples", None) is None:
+                return None, None, None
+            n = self.opts.samples
+            feas = self._samples[1].reshape(n, n)                       # [iy, ix]
+            lab = np.full((n, n), -1)
+            c = 0
+            for start in zip(*np.nonzero(feas)):
+                if lab[start] >= 0:
+                    continue
+                lab[start] = c
+                stack = [start]
+                while stack:
+                    a, b = stack.pop()
+                    for e in ((a + 1, b), (a - 1, b), (a, b + 1), (a, b - 1)):
+                        if 0 <= e[0] < n and 0 <= e[1] < n and feas[e] and lab[e] < 0:
+                            lab[e] = c
+                            stack.append(e)
+                c += 1
+            lo, hi = self.bbox()
+            self._labels = (lab, lo, (hi - lo) / (n + 1))               # as in feasible_samples
+        return self._labels
+
+    def _sample_label(self, u):
+        """The component label of the feasible samples around u (its 3 x 3 neighbourhood),
+        or None when there is none or more than one."""
+        labels, lo, dx = self._sample_labels()
+        if labels is None:
+            return None
+        k = np.rint((np.asarray(u, float) - lo) / dx - 1).astype(int)
+        near = labels[max(k[1] - 1, 0):max(k[1] + 2, 0), max(k[0] - 1, 0):max(k[0] + 2, 0)]
+        found = set(near[near >= 0].tolist())
+        return found.pop() if len(found) == 1 else None
 
     def _outwards(self, pt: _Pt, s):
         """Problem (i) along s from pt, repeated until no point just beyond is reachable:
@@ -745,73 +850,208 @@ class Tracer:
             act = self.model_active(r)
         return None
 
+    #: Most rounds of remapping in the modified ray method (2.2.8 steps (ii)-(v)).
+    RAY_ROUNDS = 40
+
     def ray_loop(self, u0, w0, phi_sign=0.0):
-        """The modified ray method (2.2.8) for one component's outer boundary."""
+        """The modified ray method (2.2.8) for one component's outer boundary.
+
+        Step (ii) sweeps 2 pi from u0; steps (iv)-(v), done by the user in the
+        thesis, are automated by :meth:`_ray_remap`.
+        """
         delta = math.radians(self.opts.ray_step)
-        pts = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign)
+        raw = self.ray_sweep(u0, w0, 0.0, 2 * math.pi, delta, phi_sign=phi_sign, farthest=True)
         self.radiating.append(tuple(map(float, u0)))
-        pts = [p for p in pts if p is not None]
-        checked = set()
-        for depth in range(8):
-            # step (iv): missed sections; a gap already remapped without finding anything
-            # between its ends is a coarse part of the boundary, not a missed one
-            gaps = [i for i in self._missed_sections(pts)
-                    if (id(pts[i]), id(pts[(i + 1) % len(pts)])) not in checked]
-            if not gaps:
-                break
-            for i in sorted(gaps, reverse=True):
-                p, q = pts[i], pts[(i + 1) % len(pts)]
-                checked.add((id(p), id(q)))
-                new = self._remap(p, q, delta, phi_sign)          # step (v)
-                if new:
-                    pts = pts[:i + 1] + new + pts[i + 1:]         # step (iii): merge
-        else:
-            # The jump rule is only the trigger for remapping; whether the boundary is
-            # complete is decided by the segment check of every traced loop (run()).
-            self.log("  modified ray method: jumps remain after 8 remaps; the segment check decides")
+        pts, failed = self._drop_failed(raw)
+        pts = self._ray_complete(pts, delta, phi_sign, failed)
         return pts, len(pts) >= 3
+
+    def _ray_complete(self, pts, delta, phi_sign, failed=()):
+        """Missed sections remapped (:meth:`_ray_remap`), the bifurcation points located as
+        step (ii) asks, and the sections next to them remapped again (between a ray point and
+        a corner the boundary may bulge by more than the check allows)."""
+        pts = self._ray_remap(pts, delta, phi_sign, failed)
+        if len(pts) < 3:
+            return pts
+        return self._ray_remap(self.insert_bifurcations(pts), delta, phi_sign)
+
+    @staticmethod
+    def _drop_failed(raw):
+        """The points of a sweep without its failed rays, and the (id, id) pairs of the
+        neighbours of each failure: a constraint violation marks a missed section (2.2.5)."""
+        pts = [p for p in raw if p is not None]
+        failed = set()
+        n = len(raw)
+        for k, p in enumerate(raw):
+            if p is None:
+                before = next((raw[(k - j) % n] for j in range(1, n) if raw[(k - j) % n] is not None), None)
+                after = next((raw[(k + j) % n] for j in range(1, n) if raw[(k + j) % n] is not None), None)
+                if before is not None and after is not None:
+                    failed.add((id(before), id(after)))
+        return pts, failed
+
+    def _ray_remap(self, pts, delta, phi_sign, suspect=()):
+        """Steps (iii)-(v) of 2.2.8 without a user, repeated until nothing is missing.
+
+        A section is taken as missed when the jump rule of step (iv) fires, when a
+        ray failed next to it, or when the segment fails the boundary check
+        (:meth:`_bad_segments`: a point a little inside is not reachable, or one
+        a little outside is) or strays from the boundary by more than
+        ``RAY_TOL`` (:meth:`_coarse_segments`).  Each is remapped from a new radiating point
+        (:meth:`_remap`) and merged in order (step (iii)).  A section remapped
+        without finding anything is not tried again; after ``RAY_ROUNDS``
+        rounds the segment check of :meth:`run` decides what is still missing.
+        """
+        tried = set()            # (id, id) of sections already remapped
+        passed = set()           # (id, id) of segments that passed the boundary check
+        for _ in range(self.RAY_ROUNDS):
+            n = len(pts)
+            if n < 3:
+                return pts
+            key = [(id(pts[i]), id(pts[(i + 1) % n])) for i in range(n)]
+            todo = [i for i in range(n) if key[i] not in passed]
+            phis = [p.w for p in pts] if self.m.has_w else None
+            xy = np.array([p.u for p in pts])
+            bad = set(self._bad_segments(xy, phis, 0.25 * self.l, idx=todo))
+            bad |= set(self._coarse_segments(xy, phis, [i for i in todo if i not in bad]))
+            passed.update(key[i] for i in todo if i not in bad)
+            gaps = bad | set(self._missed_sections(pts)) | {i for i in range(n) if key[i] in suspect}
+            gaps = sorted((i for i in gaps if key[i] not in tried), reverse=True)
+            if not gaps:
+                return pts
+            for i in gaps:
+                tried.add(key[i])
+                new = self._remap(pts, i, delta, phi_sign)              # step (v)
+                if new:
+                    pts = pts[:i + 1] + new + pts[i + 1:]               # step (iii): merge in order
+        self.log(f"  modified ray method: sections still missing after {self.RAY_ROUNDS} rounds of remapping")
+        return pts
+
+    #: Largest distance, as a fraction of the loop's extent, by which the boundary may stray
+    #: from the middle of a traced segment (issue 4 allows 1% of the diameter anywhere).
+    RAY_TOL = 1e-3
+
+    def _coarse_segments(self, xy, phis, idx):
+        """Indices i in ``idx`` of segments xy[i] -> xy[i+1] whose middle is farther than
+        ``RAY_TOL`` of the extent from the boundary: the point that far inside (left) is not
+        reachable, or the point that far outside is.  Only segments longer than four times
+        that distance are tested (shorter ones cannot stray farther than the check of
+        :meth:`_bad_segments` allows)."""
+        idx = np.asarray(idx, int)
+        if len(idx) == 0:
+            return []
+        tol = self.RAY_TOL * float(np.max(np.ptp(xy, axis=0)))
+        d = np.roll(xy, -1, axis=0)[idx] - xy[idx]
+        ln = np.hypot(d[:, 0], d[:, 1])
+        keep = ln > 4.0 * tol
+        idx, d, ln = idx[keep], d[keep], ln[keep]
+        if len(idx) == 0:
+            return []
+        nrm = np.column_stack([-d[:, 1], d[:, 0]]) / ln[:, None]          # left normal: inside
+        mid = xy[idx] + 0.5 * d
+        inner, _ = self.best_phi(mid + tol * nrm)
+        outer, _ = self.best_phi(mid - tol * nrm)
+        bad = []
+        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
+            hint = None if phis is None else [phis[idx[k]], phis[(idx[k] + 1) % len(xy)]]
+            if not self.reachable(mid[k] + tol * nrm[k], hint)[0] or self.reachable(mid[k] - tol * nrm[k], hint)[0]:
+                bad.append(int(idx[k]))
+        return bad
 
     def _missed_sections(self, pts):
         """Step (iv) of 2.2.8: a jump greater than twice the previous spacing."""
         n = len(pts)
         if n < 4:
             return []
-        gaps = []
-        for i in range(n):
-            a, b, c = pts[i - 1].u, pts[i].u, pts[(i + 1) % n].u
-            d_prev, d = np.hypot(*(b - a)), np.hypot(*(c - b))
-            if d > 2.0 * d_prev and d > 2.0 * self.l:
-                gaps.append(i)
-        return gaps
+        xy = np.array([p.u for p in pts])
+        d = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)          # d[i]: pts[i] -> pts[i+1]
+        return [int(i) for i in np.flatnonzero((d > 2.0 * np.roll(d, 1)) & (d > 2.0 * self.l))]
 
-    def _remap(self, p: _Pt, q: _Pt, delta, phi_sign):
-        """Remap between p and q from the radiating point (2.14)-(2.15), through pi/2."""
+    def _remap(self, pts, i, delta, phi_sign):
+        """Remap the section between p = pts[i] and q = pts[i+1] (2.2.5); the new points in order.
+
+        The new radiating point is (2.15) on either side of pq, then nearer to
+        pq.  From a feasible radiating point the rays maximize (problem (i)) and
+        sweep counter-clockwise from p to q; from an infeasible one (inside a
+        pocket of the exterior, or a void) they minimize (2.2.7) and sweep
+        clockwise, so that either way the boundary is met with the workspace on
+        its left.  Rays are swept from p onwards while they continue p along the
+        boundary (:meth:`_chain`), then from q backwards over the angles left; a
+        gap remaining between the two chains is remapped in the next round.
+        """
+        n = len(pts)
+        p, q = pts[i], pts[(i + 1) % n]
         uc = 0.5 * (p.u + q.u)                                   # (2.14)
         d = float(np.hypot(*(q.u - p.u)))
         beta = math.atan2(q.u[1] - p.u[1], q.u[0] - p.u[0])
         nrm = np.array([math.sin(beta), -math.cos(beta)])
-        for side in (1.0, -1.0):
-            u0 = uc + side * 0.5 * d * nrm                       # (2.15)
-            ok, w0 = self.reachable(u0)
-            sense = 1.0 if ok else -1.0
-            if not ok:
-                w0 = p.w
-            a0 = math.atan2(p.u[1] - u0[1], p.u[0] - u0[0])
-            a1 = math.atan2(q.u[1] - u0[1], q.u[0] - u0[0])
-            sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-            sub = min(delta, abs(sweep) / 6)
-            new = self.ray_sweep(u0, w0, a0, sweep, sub, sense=sense, phi_sign=phi_sign,
-                                 x0=self.x_of(p.u, p.w))
-            # Keep the boundary points of the missed section: near the segment pq (within d of
-            # its midpoint) and on the boundary.
-            new = [t for t in new[1:-1] if t is not None and np.hypot(*(t.u - uc)) <= d
-                   and self.on_boundary(t.u, t.s1)]
-            if new:
-                self.radiating.append(tuple(map(float, u0)))
-                for t in new:
-                    t.s1 = _unit(t.s1)
-                return new
+        xy = np.array([t.u for t in pts])
+        others = np.delete(np.stack([xy, np.roll(xy, -1, axis=0)], axis=1), i, axis=0)   # all segments but pq
+        for frac in (0.5, 0.25, 0.1):
+            for side in (1.0, -1.0):
+                u0 = uc + side * frac * d * nrm                  # (2.15) for frac = 1/2, side = +1
+                ok, w0 = self.reachable(u0, p.w)
+                sense = 1.0 if ok else -1.0
+                a0 = math.atan2(p.u[1] - u0[1], p.u[0] - u0[0])
+                a1 = math.atan2(q.u[1] - u0[1], q.u[0] - u0[0])
+                sweep = (a1 - a0) % (2 * math.pi) if ok else -((a0 - a1) % (2 * math.pi))
+                if not 1e-3 < abs(sweep) < 2 * math.pi - 1e-3:
+                    continue
+                m = max(6, int(math.ceil(abs(sweep) / delta)))
+                ang = a0 + sweep * np.arange(1, m) / m           # increments of at most delta
+                w0 = w0 if ok else p.w
+                fwd, k = self._chain(p, u0, w0, ang, sense, phi_sign, abs(sweep) / m, others)
+                back, _ = self._chain(q, u0, w0, ang[k:][::-1], sense, phi_sign, abs(sweep) / m, others)
+                chain = fwd + back[::-1]
+                if chain:
+                    self.radiating.append(tuple(map(float, u0)))
+                    return chain
         return []
+
+    def _chain(self, start: _Pt, u0, w0, angles, sense, phi_sign, step, others):
+        """Rays from u0 at ``angles`` (in order), each started from the previous solution,
+        while they continue ``start`` along the boundary; returns (points, rays used).
+
+        The chain stops at a failed ray (a constraint violation), at a point not
+        on the boundary, at a jump (step (iv): longer than twice the previous
+        spacing and than four times the ray increment's arc at that distance
+        from u0) and at a segment that would cross the boundary traced so far
+        (``others``, segments as in :meth:`_crosses`).
+        """
+        out = []
+        last, prev = start.u, 0.0
+        x = self.x_of(start.u, start.w)
+        for k, th in enumerate(angles):
+            t = self.ray_at(u0, w0, th, x, sense, phi_sign)
+            if t is None:
+                return out, k
+            dstep = float(np.hypot(*(t.u - last)))
+            if dstep <= 1e-9 * self.L:
+                continue
+            arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
+            if dstep > 2.0 * max(prev, 2.0 * arc):
+                return out, k
+            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
+                return out, k
+            out.append(t)
+            last, prev = t.u, dstep
+            x = self.x_of(t.u, t.w)
+        return out, len(angles)
+
+    @staticmethod
+    def _crosses(a, b, segs):
+        """True when segment ab crosses one of the segments ``segs`` ((n, 2, 2): ends c, e)."""
+        if len(segs) == 0:
+            return False
+        c, e = segs[:, 0], segs[:, 1]
+        d1, d2 = b - a, e - c
+        den = d1[0] * d2[:, 1] - d1[1] * d2[:, 0]
+        r = c - a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (r[:, 0] * d2[:, 1] - r[:, 1] * d2[:, 0]) / den
+            s = (r[:, 0] * d1[1] - r[:, 1] * d1[0]) / den
+        eps = 1e-9
+        return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
 
     # ------------------------------------------------------------ bifurcation
     def insert_bifurcations(self, pts):
@@ -945,9 +1185,16 @@ class Tracer:
             delta = math.radians(self.opts.ray_step)
             pts = self.ray_sweep(uv, wb, math.atan2(-s_in[1], -s_in[0]), 2 * math.pi, delta, sense=-1.0,
                                  phi_sign=phi_sign, x0=self.x_of(ub, wb))
-            pts = [p for p in pts if p is not None]
+            pts, failed = self._drop_failed(pts)
             self.radiating.append(tuple(map(float, uv)))
-            return list(reversed(pts)), len(pts) >= 3
+            pts = pts[::-1]
+            done = self._ray_complete(pts, delta, phi_sign, failed) if len(pts) >= 3 else pts
+            if len(done) >= 3 and shoelace(np.array([p.u for p in done])) < 0:
+                pts = done
+            # else the remapping left the void through a passage to the outside narrower than the
+            # rays resolve (it then runs round the outer boundary): the void as swept is kept
+            # and the refinement and the segment check of run() decide
+            return pts, len(pts) >= 3
         start = _Pt(ub, wb, act, _unit(s_in))
         pts, closed, _ = self.chord_loop(start, 1.0, phi_sign)
         return pts, closed
@@ -1050,6 +1297,15 @@ class Tracer:
             bad += [(xy[i], xy[(i + 1) % len(xy)]) for i in self._bad_segments(xy, phis, 0.25 * self._lmin)]
         return bad
 
+    def _phi_tol(self):
+        """How far below zero the best sampled margin of a point may be while the point is
+        reachable in an orientation window between the samples: a margin rises by at most
+        its phi-derivative, below 1 + |p_i| / l_i, times half the sample spacing."""
+        if not self.m.has_w:
+            return 0.0
+        lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
+        return lip * math.pi / self.opts.phi_samples
+
     def _bad_segments(self, xy, phis, lmin, idx=None):
         """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.
 
@@ -1075,7 +1331,7 @@ class Tracer:
         inner, _ = self.best_phi(mid + off * nrm)
         outer, _ = self.best_phi(mid - off * nrm)
         bad = []
-        for k in np.flatnonzero((inner < 0) | (outer >= 0)):
+        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
             i = sel[k]
             # Refine the doubtful ones with the full orientation search, at a quarter and at
             # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
