@@ -1272,6 +1272,9 @@ class Tracer:
         unc = self._uncovered(samples[feas], loops)
         if len(unc):
             self.missing.append(f"{len(unc)} feasible samples lie outside every traced component")
+        for i, j in self._overlapping(ws):
+            self.missing.append(f"the outer boundaries of components {i} and {j} overlap (one component "
+                                f"traced twice, or two that are one)")
         ws.complete = not self.missing and all(lp.closed for lp in ws.loops)
         ws.missing = list(dict.fromkeys(self.missing))
         ws.stats = {"subproblems": self.n_sub, "failed": self.n_fail, "seconds": time.perf_counter() - t0,
@@ -1626,6 +1629,23 @@ class Tracer:
             else:
                 self.missing.append(f"void near ({uv[0]:.4g}, {uv[1]:.4g}) could not be traced")
                 bad = np.delete(bad, idx[0], axis=0)
+
+    def _overlapping(self, ws):
+        """Pairs of components whose outer loops overlap: a point of one lies inside the other,
+        farther than a tenth of a chord from its boundary.  Components are disjoint (2.7), so
+        the areas of overlapping loops would be counted twice."""
+        outer = [lp for lp in ws.loops if lp.kind == "outer" and len(lp.points) >= 3]
+        pairs = []
+        for a in outer:
+            for b in outer:
+                if a.component >= b.component:
+                    continue
+                for p, q in ((a, b), (b, a)):
+                    inside = winding(q.xy, p.xy) > 0
+                    if inside.any() and (_dist_to_polyline(p.xy[inside], q.xy) > 0.1 * self.l).any():
+                        pairs.append((a.component, b.component))
+                        break
+        return pairs
 
     def _component_of(self, u, loops):
         for c, k, lp, _ in loops:

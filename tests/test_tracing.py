@@ -279,3 +279,22 @@ def test_two_leg_L2_lobes_touch_at_one_point(traced, grid_reference):
     for p in lobes:
         assert shoelace(p) == pytest.approx(exact / 2, rel=5e-3)
     assert {int(np.sign(p[:, 1].mean())) for p in lobes} == {-1, 1}
+
+
+def test_overlapping_components_are_detected(traced):
+    """Components are disjoint (2.7): the real two lobes of L1 pass, and the same lobe traced
+    twice as two components is caught (a result that would count its area twice)."""
+    import copy
+
+    from casws.tracing import TraceOptions, Tracer
+    ws = traced("two_leg_L1")
+    tr = Tracer(load_model(MODELS / "two_leg_L1.yaml"), "chord", "ipopt", TraceOptions())
+    assert tr._overlapping(ws) == []
+    twice = copy.deepcopy(ws)
+    outer = [lp for lp in twice.loops if lp.kind == "outer"]
+    outer[1].points = copy.deepcopy(outer[0].points)
+    # shifted by a quarter of the lobe's width: overlapping, not identical
+    width = np.ptp(outer[0].xy[:, 0])
+    for p in outer[1].points:
+        p.x += 0.25 * width
+    assert tr._overlapping(twice) == [(outer[0].component, outer[1].component)]
