@@ -45,6 +45,19 @@ def test_class_area_against_grid(stem, workspace, traced_class, grid_class):
     assert ws.workspace == workspace
 
 
+@pytest.mark.parametrize("solver", ["lfopc", "ipopt"])
+@pytest.mark.parametrize("workspace", ["constant", "inclusive", "total"])
+def test_class_by_ray_method_both_solvers(workspace, solver, traced_class, grid_class):
+    """The classes are derived models, so the modified ray method traces them too: haug_standard,
+    both solvers, area within 0.5% of the exact grid of the class."""
+    ws = traced_class("haug_standard", workspace, method="ray", solver=solver, **_spec("haug_standard", workspace))
+    ref = grid_class("haug_standard", workspace, **_spec("haug_standard", workspace))
+    assert ws.complete, ws.missing
+    assert ws.workspace == workspace and ws.method == "ray" and ws.solver == solver
+    assert (ws.n_components, ws.n_voids) == (ref.n_components, ref.n_voids)
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
+
+
 @pytest.mark.parametrize("stem", sorted(CASES))
 def test_dextrous_is_proven_empty(stem, traced_class, grid_class):
     """Neither model keeps leg 1 within its limits over a full turn: empty, complete, and the grid agrees."""
