@@ -527,7 +527,13 @@ class Tracer:
         (points, closed, crossing)
         """
         pts = [start]
-        kmax = max_steps or self.opts.k_max
+        if max_steps:
+            kmax = max_steps
+        else:
+            # K_max (4.2.9), and at most four times the perimeter of the reach box in chords: a
+            # loop longer than that is cycling (e.g. after a P-I jump that missed its branch).
+            lo, hi = self.bbox()
+            kmax = min(self.opts.k_max, int(8 * float(np.sum(hi - lo)) / self.l) + 100)
         l = self.l
         jumped = False
         for k in range(kmax):
@@ -1409,7 +1415,9 @@ class Tracer:
             # much for little omega.  Its tolerance follows that scale.
             self._chord_overrides = {"eps_g": self.solver.opts["eps_g"] * (l / l0) ** 2}
         try:
-            steps = min(self.opts.k_max, int(budget / l) + 100)
+            # at most 600 steps per attempt: short chords are slow, and a stretch that needs more
+            # is better reported unresolved than traced for minutes
+            steps = min(self.opts.k_max, int(budget / l) + 100, 600)
             sub, reached, _ = self.chord_loop(replace(a), 1.0, 0.0, max_steps=steps, end=b.u)
         finally:
             self.l = l0
@@ -1433,7 +1441,11 @@ class Tracer:
             i0, i1 = 0, i1 - i0
         a, b = pts[i0], pts[i1 % n]
         xy = np.array([p.u for p in pts] + [pts[0].u])
-        budget = 2.0 * float(np.hypot(*np.diff(xy, axis=0).T).sum())     # twice the perimeter
+        # At most twice the perimeter, and thirty times the stretch's span: a slit re-traced at a
+        # short chord runs in and out, but a re-trace that wanders for longer is lost (at l/64 the
+        # whole perimeter would be thousands of slow steps).
+        span = max(float(np.hypot(*(b.u - a.u))), self.l)
+        budget = min(2.0 * float(np.hypot(*np.diff(xy, axis=0).T).sum()), 30.0 * span)
         for h in range(1, self.REFINE_HALVINGS + 1):
             lh = self.l / 2 ** h
             sub = self._trace_between(a, b, lh, budget)
