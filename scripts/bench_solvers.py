@@ -202,23 +202,20 @@ def bench_model(name, step, repeat):
 
 
 def record_trace(name, record_with, max_sub):
-    """The (problem, x0, p) sequence of a real trace (chord method)."""
+    """The (problem, x0, p, LFOPC per-call options) sequence of a real trace (chord method),
+    from the tracer's own record (``TraceOptions.record``)."""
     from casws import tracing
     rec = []
-    orig = tracing.Tracer.solve
-
-    def solve(self, problem, x0, p, kind=None):
-        if len(rec) < max_sub:
-            rec.append((problem, np.array(x0, float), np.array(p, float)))
-        return orig(self, problem, x0, p, kind)
-    tracing.Tracer.solve = solve
     try:
-        tracing.trace_workspace(str(ROOT / "models" / f"{name}.yaml"), method="chord", solver=record_with)
+        tracing.trace_workspace(str(ROOT / "models" / f"{name}.yaml"), method="chord", solver=record_with,
+                                record=rec)
     except Exception as exc:  # a trace that stops early still gives sub-problems
         print(f"  (trace stopped: {type(exc).__name__}: {exc})")
-    finally:
-        tracing.Tracer.solve = orig
-    return rec
+    out = [(problem, x0, p, (r.info.get("options") or {}) if record_with == "lfopc" else {})
+           for _, problem, x0, p, r in rec[:max_sub]]
+    if not out:
+        raise SystemExit(f"bench_solvers: the trace of {name} recorded no sub-problem")
+    return out
 
 
 def bench_trace(name, repeat, record_with, max_sub):
@@ -231,27 +228,28 @@ def bench_trace(name, repeat, record_with, max_sub):
         s = make()
         t0 = time.perf_counter()
         for prob in {id(r[0]): r[0] for r in rec}.values():     # build / compile every structure
-            s.solve(prob, *next((x0, p) for pr, x0, p in rec if pr is prob))
+            s.solve(prob, *next((x0, p) for pr, x0, p, _ in rec if pr is prob))
         setup[bname] = time.perf_counter() - t0
         solvers[bname] = s
     best = {b: np.full(len(rec), np.inf) for b in solvers}
     results = {}
     for _ in range(repeat):
         for bname, s in solvers.items():
-            res = [s.solve(prob, x0, p) for prob, x0, p in rec]
+            # LFOPC gets the per-call options the tracer gave it (tolerances of local re-traces)
+            res = [s.solve(prob, x0, p, **(o if bname == "lfopc" else {})) for prob, x0, p, o in rec]
             best[bname] = np.minimum(best[bname], [r.seconds for r in res])
             results[bname] = res
     a, b = results["lfopc"], results["ipopt"]
     ua = np.array([r.x[:2] * L for r in a])
     ub = np.array([r.x[:2] * L for r in b])
     ok = np.array([ra.success and rb.success for ra, rb in zip(a, b)])
-    bpts = np.array([r.x[:2] * L for r, (prob, _, _) in zip(b, rec) if r.success and prob.kind in ("ray", "chord")])
+    bpts = np.array([r.x[:2] * L for r, (prob, _, _, _) in zip(b, rec) if r.success and prob.kind in ("ray", "chord")])
     size = float(np.linalg.norm(bpts.max(axis=0) - bpts.min(axis=0))) if len(bpts) else float("nan")
     du = np.linalg.norm(ua - ub, axis=1)[ok] if ok.any() else np.array([np.nan])
-    kinds = sorted({prob.kind for prob, _, _ in rec})
-    same_max, n_same, diff = compare(a, b, ua, ub, size, [prob.kind for prob, _, _ in rec])
+    kinds = sorted({prob.kind for prob, _, _, _ in rec})
+    same_max, n_same, diff = compare(a, b, ua, ub, size, [prob.kind for prob, _, _, _ in rec])
     for d in diff:   # cold starts explain most: say whether the start was the radiating point itself
-        prob, x0, p = rec[d["index"]]
+        prob, x0, p, _ = rec[d["index"]]
         d["f_at_start"] = float(prob.evaluate(x0, p)[0])
     out = {"model": name, "source": f"trace recorded with {record_with}", "subproblems": len(rec),
            "same_solution": n_same, "max_du_rel_same_solution": same_max, "different": diff,
@@ -263,7 +261,7 @@ def bench_trace(name, repeat, record_with, max_sub):
     for bname in solvers:
         out[bname] = summarize(best[bname], results[bname])
     for kind in kinds:
-        sel = [i for i, (prob, _, _) in enumerate(rec) if prob.kind == kind]
+        sel = [i for i, (prob, _, _, _) in enumerate(rec) if prob.kind == kind]
         out["by_kind"][kind] = {bn: summarize(best[bn][sel], [results[bn][i] for i in sel]) for bn in solvers}
     return out
 
