@@ -3,18 +3,25 @@
 CasADi's virtual machine evaluates a small function in about a microsecond;
 the same function generated as C and compiled with the machine's compiler
 runs several times faster.  :func:`compiled` returns the compiled version of
-a Function when the cache holds it, and otherwise starts the compiler in the
-background (a detached shell that moves the library into the cache when it is
-done) and returns the Function unchanged, so that a run never waits for gcc
-and the next run is fast.  ``CASWS_NO_COMPILE=1`` or a missing compiler:
-the Function is always returned as it is.
+a Function when the cache holds it, and otherwise queues a background build
+and returns the Function unchanged (or, with ``swap=True``, a callable that
+switches to the library as soon as it lands), so that a run never waits for
+gcc and the next run is fast.  ``CASWS_NO_COMPILE=1`` or a missing
+compiler: the Function is always returned as it is.
 
-A background build costs the run that starts it almost nothing: on POSIX
-the process forks, and the child constructs and C-generates the functions
-and then runs the compiler (``CASWS_NO_FORK=1``: C generation in the
-caller, compiler in a shell), in its own session at idle priority (the
-scheduling group's nice value 19 and ``SCHED_IDLE``, else ``nice 19``), so
-that it only uses CPU time the run leaves unused.
+Background builds run in one build process per run, started on the first
+request (``python -m casws.compiled --serve``, a fresh interpreter: spawned,
+not forked, so that the run neither copies its memory nor pays the
+copy-on-write faults of a forked child).  It runs in its own session at idle
+priority (the scheduling group's nice value 19 and ``SCHED_IDLE``, else
+``nice 19``), so that it only uses CPU time the run leaves unused; it takes
+the jobs in the order they were queued, one at a time (the first one lands
+soonest), rebuilds each job's functions from their serialized form (or from a
+*recipe*: a module function and JSON arguments, for functions that are costly
+to construct), C-generates them, compiles them and moves the library into
+the cache.  When the run ends first, the build process finishes its queue
+and then exits, so the libraries are there for the next run.  A build that
+is waited for (``idle=False``) runs in the caller at normal priority.
 
 The cache is ``$CASWS_CACHE`` if set, else ``$XDG_CACHE_HOME/casws`` or
 ``~/.cache/casws``; entries are keyed by a hash of the serialized Function
@@ -24,10 +31,14 @@ and the compiler flags.
 from __future__ import annotations
 
 import hashlib
+import importlib
+import json
 import os
+import queue
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -40,9 +51,8 @@ __all__ = ["cache_dir", "compiler", "compiled", "start_build"]
 
 FLAGS = ("-O2",)
 _STARTED: set = set()
-#: Background builds fork (POSIX): the code generation happens in the child.
-_CAN_FORK = hasattr(os, "fork") and os.name == "posix" and not os.environ.get("CASWS_NO_FORK")
 _LOCK = threading.Lock()
+_SERVER = None                 # the build process of this run (subprocess.Popen)
 
 
 def cache_dir() -> Path:
@@ -62,10 +72,13 @@ def compiler():
     return None
 
 
-def compiled(f: ca.Function, flags=FLAGS) -> ca.Function:
-    """The compiled version of ``f`` if it is in the cache, else ``f`` (and a build starts).
+def compiled(f: ca.Function, flags=FLAGS, swap=False):
+    """The compiled version of ``f`` if it is in the cache, else ``f`` (and a build is queued).
 
     The returned Function has the same name, inputs and outputs as ``f``.
+    ``swap=True``: when the library is not cached yet, a callable
+    (:class:`Swapping`) that evaluates ``f`` until the background build has
+    landed and the library from then on, instead of ``f`` for the whole run.
     """
     if os.environ.get("CASWS_NO_COMPILE") or compiler() is None:
         return f
@@ -78,29 +91,55 @@ def compiled(f: ca.Function, flags=FLAGS) -> ca.Function:
         except Exception:  # a damaged library: rebuild it
             lib.unlink(missing_ok=True)
     with _LOCK:
-        if name in _STARTED:
-            return f
-        _STARTED.add(name)
+        if name not in _STARTED:
+            _STARTED.add(name)
+            try:
+                start_build([f], name, flags)
+            except Exception:  # compilation is an optimisation only
+                return f
+    return Swapping(f, lib) if swap else f
+
+
+class Swapping:
+    """``f`` until its library appears in the cache, then the library (same call signature).
+
+    Looks for the library every :attr:`EVERY` calls (a ``stat``), so that a
+    long run profits from a build that lands while it runs.
+    """
+
+    EVERY = 32
+
+    def __init__(self, f: ca.Function, lib: Path):
+        self.f, self.lib, self._n, self._done = f, lib, 0, False
+
+    def __call__(self, *args):
+        if not self._done:
+            self._n += 1
+            if self._n % self.EVERY == 1 and self.lib.exists():
+                try:
+                    self.f = ca.external(self.f.name(), str(self.lib))
+                except Exception:  # a damaged library: keep the VM
+                    pass
+                self._done = True
+        return self.f(*args)
+
+
+def _set_idle():
+    """This process (and what it starts) at idle priority: ``SCHED_IDLE``, else nice 19; with
+    ``sched_autogroup``, its session's group at nice 19 too (a new session is a new group, which
+    would otherwise compete with the run's group as an equal whatever the priority inside it)."""
+    try:
+        with open("/proc/self/autogroup", "w") as fh:
+            fh.write("19")
+    except OSError:
+        pass
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
         try:
-            start_build([f], name, flags)
-        except Exception:  # compilation is an optimisation only
+            os.nice(19)
+        except (AttributeError, OSError):
             pass
-    return f
-
-
-#: Shell code that sets $p to a command prefix running the compiler at idle
-#: priority: ``SCHED_IDLE`` (``chrt -i 0``) where permitted, else ``nice -n
-#: 19``, else nothing.  A build competes with the run that started it (on a
-#: 2-core machine with other load, a gcc at normal priority slowed the tracing
-#: process by up to a second); at idle priority it only takes CPU time the run
-#: leaves unused, and finishes after the run if need be (the library is then
-#: there for the next run).  The shell runs in its own session, hence (Linux
-#: with ``sched_autogroup``) in its own scheduling group, which competes with
-#: the run's group as an equal whatever the priority inside it: so the
-#: group's nice value is set to 19 as well (``/proc/self/autogroup``).
-_IDLE = ("{ echo 19 > /proc/self/autogroup; } 2>/dev/null; "
-         'p=; if chrt -i 0 true 2>/dev/null; then p="chrt -i 0"; '
-         'elif nice -n 19 true 2>/dev/null; then p="nice -n 19"; fi; ')
 
 
 def _codegen(functions, tmp: str, cname: str):
@@ -115,117 +154,175 @@ def _codegen(functions, tmp: str, cname: str):
         os.chdir(cwd)
 
 
-class _Forked:
-    """The ``poll`` / ``wait`` / ``kill`` of :class:`subprocess.Popen` for a forked child."""
+def _build_here(functions, d: Path, name: str, flags, cc: str) -> None:
+    """C-generate ``functions`` and compile them into ``d/<name>.so`` (atomically), in this
+    process; on failure the reason goes to ``d/<name>.log`` and the exception is raised."""
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = tempfile.mkdtemp(dir=d, prefix="build-")
+    lib, log = d / f"{name}.so", d / f"{name}.log"
+    try:
+        cname = f"{name}.c"
+        _codegen(functions, tmp, cname)
+        tmp_lib = Path(tmp) / f"{name}.so"
+        r = subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", str(tmp_lib), str(Path(tmp) / cname), "-lm"],
+                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"compiler exit status {r.returncode}: {r.stderr[-1500:]}")
+        os.replace(tmp_lib, lib)
+        log.unlink(missing_ok=True)
+    except BaseException as exc:
+        try:
+            log.write_text(f"casws build failed: {type(exc).__name__}: {exc}\n")
+        except OSError:
+            pass
+        raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
-    def __init__(self, pid: int):
-        self.pid, self.returncode = pid, None
 
-    def _reap(self, flags):
-        if self.returncode is None:
-            try:
-                pid, st = os.waitpid(self.pid, flags)
-            except ChildProcessError:          # reaped elsewhere
-                self.returncode = 1
-                return self.returncode
-            if pid:
-                self.returncode = os.waitstatus_to_exitcode(st)
-        return self.returncode
+def _job_functions(job):
+    """The Functions of a build job: deserialized, or made by its recipe ``module:function``."""
+    if "recipe" in job:
+        mod, fn = job["recipe"].split(":")
+        return list(getattr(importlib.import_module(mod), fn)(**job["args"]))
+    return [ca.Function.deserialize(t) for t in job["functions"]]
+
+
+def _serve() -> int:
+    """The build process: jobs (paths of JSON files, one per line on stdin) one at a time, in
+    order, until stdin closes and the queue is empty."""
+    _set_idle()
+    jobs: queue.Queue = queue.Queue()
+
+    def read():
+        for line in sys.stdin:
+            path = line.strip()
+            if path:
+                try:
+                    with open(path) as fh:
+                        jobs.put(json.load(fh))
+                finally:
+                    Path(path).unlink(missing_ok=True)
+        jobs.put(None)
+    threading.Thread(target=read, daemon=True).start()
+    while True:
+        job = jobs.get()
+        if job is None:
+            return 0
+        d = Path(job["dir"])
+        if (d / f"{job['name']}.so").exists():
+            continue
+        try:
+            _build_here(lambda: _job_functions(job), d, job["name"], job["flags"], job["cc"])
+        except BaseException:  # noqa: BLE001 - reported in the job's log; next job
+            pass
+
+
+def _server():
+    """The build process of this run, started on first use."""
+    global _SERVER
+    if _SERVER is None or _SERVER.poll() is not None:
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parent.parent)      # this casws, even if not installed
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResourceWarning)
+            _SERVER = subprocess.Popen([sys.executable, "-m", "casws.compiled", "--serve"], stdin=subprocess.PIPE,
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True,
+                                       start_new_session=True, env=env)
+    return _SERVER
+
+
+class _Job:
+    """The ``poll`` / ``wait`` / ``kill`` of :class:`subprocess.Popen` for one queued build."""
+
+    def __init__(self, server, lib: Path, log: Path):
+        self.server, self.lib, self.log, self.returncode = server, lib, log, None
 
     def poll(self):
-        return self._reap(os.WNOHANG)
+        if self.returncode is None:
+            if self.lib.exists():
+                self.returncode = 0
+            elif self.log.exists() or self.server.poll() is not None:
+                self.returncode = 0 if self.lib.exists() else 1
+        return self.returncode
 
     def wait(self, timeout=None):
-        if timeout is None:
-            return self._reap(0)
-        end = time.monotonic() + timeout
+        end = None if timeout is None else time.monotonic() + timeout
         while self.poll() is None:
-            if time.monotonic() > end:
+            if end is not None and time.monotonic() > end:
                 raise subprocess.TimeoutExpired("build", timeout)
             time.sleep(0.01)
         return self.returncode
 
     def kill(self):
-        try:
-            os.kill(self.pid, 9)
-        except OSError:
-            pass
+        """A queued job cannot be withdrawn; the build process goes on with it."""
 
 
-def _fork_build(functions, tmp: str, cname: str, script: str, log):
-    """Fork a child that does the code generation and then becomes the build shell.
+def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=None):
+    """Build ``functions`` into one library ``<cache>/<name>.so``.
 
-    The run that started the build only pays for the fork (a few ms): the
-    construction of the functions (``functions`` may be a callable that
-    returns them), their C generation and the compiler all happen in the
-    child, in its own session at idle priority.  Returns a :class:`_Forked`.
-    """
-    with warnings.catch_warnings():    # Python >= 3.12 warns when other threads exist
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
-    if pid:
-        return _Forked(pid)
-    try:  # the child: never returns into the caller's code
-        os.setsid()
-        null = os.open(os.devnull, os.O_RDWR)
-        for fd in (0, 1, 2):
-            os.dup2(null, fd)
-        try:
-            with open("/proc/self/autogroup", "w") as fh:
-                fh.write("19")
-        except OSError:
-            pass
-        try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        except (AttributeError, OSError):
-            try:
-                os.nice(19)
-            except OSError:
-                pass
-        _codegen(functions, tmp, cname)
-        os.execv("/bin/sh", ["sh", "-c", script])
-    except BaseException as exc:  # noqa: BLE001 - report it to the log the parent reads
-        try:
-            Path(log).write_text(f"code generation failed: {type(exc).__name__}: {exc}\n")
-        except BaseException:  # noqa: BLE001
-            pass
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-        os._exit(1)
+    ``functions``: the CasADi Functions, or a callable that returns them;
+    ``recipe``: ``("module:function", kwargs)`` (JSON-able) that makes them
+    in the build process, for functions that are costly to construct (the
+    caller then needs ``functions`` only for ``idle=False``).
 
-
-def start_build(functions, name: str, flags=FLAGS, idle=True):
-    """C-generate ``functions`` into one library ``<cache>/<name>.so`` and start the compiler.
-
-    ``functions``: the CasADi Functions, or a callable that returns them.  A
-    background build (``idle``) on POSIX forks first (:func:`_fork_build`),
-    so that neither the construction of the functions nor their C generation
-    costs the run any time.
-
-    The compiler runs (at idle priority, ``_IDLE``, unless ``idle`` is false:
-    for a caller that waits for it) in a detached shell (its
-    own session) that moves the library into the cache and removes the build
-    folder, so that a run that ends first still leaves the library for the
-    next one; compiler errors go
-    to ``<cache>/<name>.log``.  Returns ``(process, library path, log path)``.
+    ``idle`` (a background build): the job is queued to the run's build
+    process (module docstring) and the call returns at once; otherwise the
+    code is generated and compiled here, at normal priority (for a caller
+    that waits).  Returns ``(process, library path, log path)``: ``process``
+    has ``poll()`` (None while pending, 0 when the library is there, else
+    non-zero with the reason in the log), ``wait(timeout)`` and ``kill()``.
     """
     d = cache_dir()
     d.mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.mkdtemp(dir=d, prefix="build-")
-    cname = f"{name}.c"
     lib, log = d / f"{name}.so", d / f"{name}.log"
-    tmp_lib = Path(tmp) / f"{name}.so"
-    q = shlex.quote
-    script = (f"{_IDLE if idle else 'p=; '}$p {q(compiler())} {' '.join(map(q, flags))} -shared -fPIC -o {q(str(tmp_lib))} "
-              f"{q(str(Path(tmp) / cname))} -lm 2> {q(str(log))} "
-              f"&& mv -f {q(str(tmp_lib))} {q(str(lib))} && rm -f {q(str(log))}; "
-              f"rc=$?; rm -rf {q(tmp)}; exit $rc")
-    if idle and _CAN_FORK and os.path.exists("/bin/sh"):
+    log.unlink(missing_ok=True)
+    cc = compiler()
+    if idle:
+        job = {"dir": str(d), "name": name, "flags": list(flags), "cc": cc}
+        if recipe is not None:
+            job["recipe"], job["args"] = recipe
+        else:
+            fs = functions() if callable(functions) else functions
+            job["functions"] = [F.serialize() for F in fs]
+        # The job goes to a file and only its path through the pipe: a pipe write larger than
+        # the pipe's buffer would block the run until the idle build process gets the CPU.
+        fd, path = tempfile.mkstemp(dir=d, prefix="job-", suffix=".json")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(job, fh)
+        server = _server()
         try:
-            return _fork_build(functions, tmp, cname, script, log), lib, log
-        except OSError:  # e.g. out of processes: do it here
+            server.stdin.write(path + "\n")
+            server.stdin.flush()
+        except OSError:  # the build process is gone: build here instead
+            os.unlink(path)
+            idle = False
+        else:
+            return _Job(server, lib, log), lib, log
+    if functions is None:
+        functions = lambda: _job_functions({"recipe": recipe[0], "args": recipe[1]})  # noqa: E731
+
+    class _Done:
+        returncode = 0
+
+        def __init__(self, ok):
+            self.returncode = 0 if ok else 1
+
+        def poll(self):
+            return self.returncode
+
+        def wait(self, timeout=None):
+            return self.returncode
+
+        def kill(self):
             pass
-    _codegen(functions, tmp, cname)
-    proc = subprocess.Popen(["sh", "-c", script], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    return proc, lib, log
+    try:
+        _build_here(functions, d, name, flags, cc)
+        return _Done(True), lib, log
+    except Exception:  # noqa: BLE001 - reported in the log
+        return _Done(False), lib, log
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["--serve"]:
+    raise SystemExit(_serve())

@@ -274,8 +274,9 @@ class Tracer:
             u, w = self.m.symbols()
             mm = ca.mmin(self.m.margin_expr(u, w) / ca.DM(self._gscale))
             # The feasibility oracle is evaluated ~10^5 times per trace: compiled once, from the
-            # disk cache, in the runs after the first.
-            f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"))
+            # disk cache in later runs, and in this run as soon as the background build lands.
+            f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
+                         swap=True)
             self._mm_cache[b] = f
         return f, b
 

@@ -35,10 +35,12 @@ set and objective scale live in the state, so one function runs phases 0,
   times (structures solved only a few times are never compiled); until it
   is done (about a second per problem structure, once per machine) the same
   functions run in CasADi's virtual machine, regime ``"casadi"`` (~5 us per
-  iteration).  The build is forked off (:func:`casws.compiled.start_build`:
-  the child generates the C code and runs the compiler at idle priority, so
-  that the run is not slowed by it) and also moves the library into the
-  cache, so that a run which ends first still leaves it for the next run.
+  iteration).  The build is queued to the run's build process
+  (:func:`casws.compiled.start_build`: a fresh interpreter at idle priority,
+  so that the run is not slowed by it, which rebuilds the kernel's functions
+  from the serialized problem, :meth:`_Kernel.recipe`, generates the C code,
+  runs the compiler and moves the library into the cache; a run which ends
+  first still leaves it for the next run).
   That first build is at ``-O0`` (~3x faster to compile, so that it is
   usually ready within the run that started it, especially when the tracer
   announces its problems with :meth:`LfopcSolver.prepare` before its sample
@@ -546,6 +548,9 @@ class _Kernel:
         Gx = ca.substitute(G, p, th) if L.npar else G
         self._sym = (x, th, fx, Gx)
         self._fg = ca.Function("lfopc_fg", [x, th], [fx, Gx])
+        # What a build process needs to make the same functions (:meth:`recipe`).
+        self._src = (ca.Function("lfopc_nlp", [x, p], [f, g]), problem.lbx, problem.ubx, problem.lbg,
+                     problem.ubg, tuple(problem.names))
         self._folds = self._polish_fn = self._kkt = self._kkt_gn = None
         self.cse = False
         self.regime = "casadi"
@@ -731,7 +736,7 @@ class _Kernel:
         """The functions a compiled kernel contains, by name (for code generation).
 
         Built anew, with common subexpression elimination in the step
-        (:attr:`step`); a background build calls this in the forked child
+        (:attr:`step`); a background build calls this in the build process
         (:func:`casws.compiled.start_build`).
         """
         if not self.cse:
@@ -741,6 +746,16 @@ class _Kernel:
         fs = {self.folds[c].name(): self.folds[c] for c in self.CHUNKS}
         fs["lfopc_gn"] = self.polish_fn
         return fs
+
+    def recipe(self):
+        """``("module:function", kwargs)`` with which a build process makes :meth:`functions`
+        (:func:`casws.compiled.start_build`): the problem's f and g serialized, its bounds and
+        names (JSON), so that the caller constructs nothing."""
+        F, lbx, ubx, lbg, ubg, names = self._src
+        as_list = lambda a: [float(v) for v in np.asarray(a, float).reshape(-1)]  # noqa: E731
+        return (f"{__name__}:kernel_functions",
+                {"fg": F.serialize(), "lbx": as_list(lbx), "ubx": as_list(ubx), "lbg": as_list(lbg),
+                 "ubg": as_list(ubg), "names": list(names)})
 
     def key(self, flags):
         """Hash of what the compiled code is made of.
@@ -771,6 +786,18 @@ class _Kernel:
             if c >= expected:
                 return c
         return self.CHUNKS[-1]
+
+
+def kernel_functions(fg, lbx, ubx, lbg, ubg, names):
+    """The functions of the kernel of a problem given by :meth:`_Kernel.recipe` (in a build process)."""
+    from types import SimpleNamespace
+    F = ca.Function.deserialize(fg)
+    x, p = ca.SX.sym("x", F.size1_in(0)), ca.SX.sym("p", F.size1_in(1))
+    f, g = F(x, p)
+    problem = SimpleNamespace(nlp={"x": x, "p": p, "f": f, "g": g}, nx=F.size1_in(0), npar=F.size1_in(1),
+                              lbx=np.array(lbx), ubx=np.array(ubx), lbg=np.array(lbg), ubg=np.array(ubg),
+                              names=tuple(names))
+    return list(_Kernel(problem).functions().values())
 
 
 try:  # this module's source is part of the cache key
@@ -880,7 +907,7 @@ def _start_compile(kernel: _Kernel, flags=_FLAGS, idle=True):
             return _LIB_CACHE[key]
         try:
             proc, lib, log = start_build(lambda: kernel.functions().values(), f"lfopc_{key}", flags,
-                                         idle=idle)
+                                         idle=idle, recipe=kernel.recipe())
         except Exception as exc:  # compilation is an optimisation: fall back, never fail
             kernel.compile_error = f"{type(exc).__name__}: {exc}"
             return None
@@ -1020,7 +1047,7 @@ class LfopcSolver(Solver):
         instead of after ``COMPILE_AFTER`` solves: the first build (at
         ``-O0``, :data:`_FLAGS_FIRST`) then runs while the caller does other
         work (the tracer's sample search) and is usually ready by the first
-        solve.  Costs a fork per structure; does nothing when the library is
+        solve.  Costs one queued job per structure; does nothing when the library is
         cached.
         """
         for problem in problems:

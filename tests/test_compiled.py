@@ -1,0 +1,70 @@
+"""The background build process of casws.compiled: queued builds land in the cache, a failed
+build says why, and a Swapping function moves to the library once it is there."""
+
+from __future__ import annotations
+
+import os
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from casws import compiled as comp
+
+
+def _needs_compiler():
+    if comp.compiler() is None or os.environ.get("CASWS_NO_COMPILE"):
+        pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
+
+
+def _fn(name="sq"):
+    x = ca.SX.sym("x", 2)
+    return ca.Function(name, [x], [ca.vertcat(x[0] ** 2 + ca.sin(x[1]), x[0] * x[1])], ["x"], ["y"])
+
+
+def test_queued_build_lands_and_matches_the_vm(monkeypatch, tmp_path):
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    f = _fn("sq_queued")
+    job, lib, log = comp.start_build([f], "fn_test_queued", ("-O1",))
+    assert job.poll() in (None, 0)                 # returns at once; the build process does the work
+    assert job.wait(timeout=120) == 0 and lib.exists() and not log.exists()
+    g = ca.external("sq_queued", str(lib))
+    x = np.array([0.3, -1.2])
+    assert np.max(np.abs(np.asarray(g(x)) - np.asarray(f(x)))) <= 1e-15
+    assert not list(tmp_path.glob("job-*")) and not list(tmp_path.glob("build-*"))   # cleaned up
+
+
+def test_failed_build_reports_the_compiler_error(monkeypatch, tmp_path):
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    job, lib, log = comp.start_build([_fn("sq_bad")], "fn_test_bad", ("-fno-such-option-casws",))
+    assert job.wait(timeout=120) == 1
+    assert not lib.exists()
+    assert "casws build failed" in log.read_text() and "no-such-option" in log.read_text()
+    # the build process goes on with the next job
+    job2, lib2, _ = comp.start_build([_fn("sq_next")], "fn_test_next", ("-O0",))
+    assert job2.wait(timeout=120) == 0 and lib2.exists()
+
+
+def test_swapping_moves_to_the_library_when_it_lands(monkeypatch, tmp_path):
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    monkeypatch.setattr(comp, "_STARTED", set())
+    f = _fn("sq_swap")
+    s = comp.compiled(f, swap=True)
+    assert isinstance(s, comp.Swapping) and s.f is f     # not cached: the VM first
+    x = np.array([1.5, 0.25])
+    y0 = np.asarray(s(x))
+    lib = s.lib
+    for _ in range(12000):                               # until the library is there
+        if lib.exists():
+            break
+        comp.time.sleep(0.01)
+    assert lib.exists()
+    for _ in range(comp.Swapping.EVERY + 1):
+        y = np.asarray(s(x))
+    assert s.f is not f and s.f.name() == "sq_swap"      # the library's function from now on
+    assert np.max(np.abs(y - y0)) <= 1e-15
+    # a later run finds it cached: the library at once
+    assert not isinstance(comp.compiled(f, swap=True), comp.Swapping)
