@@ -210,8 +210,8 @@ def _serve() -> int:
         if job is None:
             return 0
         d = Path(job["dir"])
-        if (d / f"{job['name']}.so").exists():
-            continue
+        if not d.is_dir() or (d / f"{job['name']}.so").exists():
+            continue              # a cache removed since (a test's), or built meanwhile by another run
         try:
             _build_here(lambda: _job_functions(job), d, job["name"], job["flags"], job["cc"])
         except BaseException:  # noqa: BLE001 - reported in the job's log; next job
