@@ -166,8 +166,16 @@ def _entries(paths, grid_n, classes, fig_dir, workers):
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from .model import load_model
+
+    def redundant(path):   # a leg at the working point: +phi and -phi passes (chapter 5), the longest traces
+        m = load_model(path)
+        return m.has_w and any(math.hypot(*leg.platform_xy) <= 1e-12 for leg in m.legs)
+    # The costliest models first, so that no worker is left with a long model at the end while
+    # the others are idle.
+    order = sorted(range(len(paths)), key=lambda k: not redundant(paths[k]))
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futs = {pool.submit(_model_entry, path, grid_n, classes, fig_dir): k for k, path in enumerate(paths)}
+        futs = {pool.submit(_model_entry, paths[k], grid_n, classes, fig_dir): k for k in order}
         for fut in as_completed(futs):
             yield futs[fut], fut.result()
 
