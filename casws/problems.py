@@ -27,7 +27,8 @@ import numpy as np
 
 from .nlp import Problem
 
-__all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "nearest_problem", "pi_point_problem",
+__all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "bifurcation_family",
+           "bifurcation_weights", "nearest_problem", "pi_point_problem",
            "encode", "decode", "decode_u", "decode_w", "model_constraints"]
 
 TWO_PI = 2.0 * np.pi
@@ -238,6 +239,43 @@ def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem
     p = ca.SX(0, 1)
     return _problem(model, "bifurcation", z, p, f, [], index, {}, {},
                     {"active": active, "collinear": collinear})
+
+
+@lru_cache(maxsize=None)
+def bifurcation_family(model) -> Problem:
+    """Every bifurcation least squares of a model as one problem: the active set and the
+    collinear leg are parameters.
+
+    ``f = sum_k a_k g_k^2 + sum_j c_j (a_j . b_j / L^2)^2`` with weights
+    ``a`` (parameter ``active``, one per constraint of the model) and ``c``
+    (parameter ``collinear``, one per leg) in {0, 1}: with the weights of
+    :func:`bifurcation_weights` it is (3.22) or (3.23) exactly as
+    :func:`bifurcation_problem` builds them, but one problem serves every
+    active set, so that a solver builds one kernel for all the bifurcation
+    points of a trace instead of one per active set.
+    """
+    z, u, w, index = _vars(model)
+    g, names, _ = model_constraints(model, u, w)
+    m, nl = len(names), len(model.legs)
+    p = ca.SX.sym("p", m + nl)
+    ab = model.collinearity_expr(u, w) / model.length_scale ** 2
+    f = ca.dot(p[:m], g ** 2) + ca.dot(p[m:], ab ** 2)          # (3.22), (3.23)
+    return _problem(model, "bifurcation", z, p, f, [], index, {"active": slice(0, m), "collinear": slice(m, m + nl)},
+                    {"active": np.zeros(m), "collinear": np.zeros(nl)}, {"family": True})
+
+
+def bifurcation_weights(model, active, collinear: str | None = None) -> dict:
+    """The parameters of :func:`bifurcation_family` for one active set (``pack(**weights)``)."""
+    if isinstance(active, str):
+        active = (active,)
+    names, legs = model.constraint_names, [leg.name for leg in model.legs]
+    unknown = [n for n in active if n not in names]
+    if unknown:
+        raise KeyError(f"unknown constraint(s) {unknown}; known: {', '.join(names)}")
+    if collinear is not None and collinear not in legs:
+        raise KeyError(f"unknown leg {collinear!r}; known: {', '.join(legs)}")
+    return {"active": np.array([1.0 if n in active else 0.0 for n in names]),
+            "collinear": np.array([1.0 if leg == collinear else 0.0 for leg in legs])}
 
 
 @lru_cache(maxsize=None)

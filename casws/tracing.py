@@ -47,8 +47,8 @@ import numpy as np
 
 from .compiled import compiled
 from .model import Manipulator, load_model
-from .problems import (bifurcation_problem, chord_problem, nearest_problem, pi_point_problem, radiating_problem,
-                       ray_problem)
+from .problems import (bifurcation_family, bifurcation_weights, chord_problem, nearest_problem, pi_point_problem,
+                       radiating_problem, ray_problem)
 from .result import BoundaryPoint, Loop, Workspace, dist_to_polyline, shoelace, winding
 from .solvers import get_solver
 
@@ -1089,11 +1089,12 @@ class Tracer:
                     cands.append((union, leg))
             best = None
             for names, col in cands:
-                bp = bifurcation_problem(self.m, tuple(names), col)
+                # one problem for every active set (weights as parameters): one kernel per trace
+                bp = bifurcation_family(self.m)
                 # the mean orientation on the circle (a and b may lie either side of +-pi)
                 wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
                 x0 = self.x_of(0.5 * (a.u + b.u), wm)
-                r = self.solve(bp, x0, bp.pack(), "bifurcation")
+                r = self.solve(bp, x0, bp.pack(**bifurcation_weights(self.m, tuple(names), col)), "bifurcation")
                 if not r.success or r.f > 1e-14:
                     continue
                 u, w = self.uw_of(r.x)

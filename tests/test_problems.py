@@ -427,3 +427,25 @@ def test_problem_derivatives_against_finite_differences(name, prob, x, p):
     if prob.ng:
         jfd = central(lambda t: prob.evaluate(t, p)[1], x)
         assert np.abs(jac.reshape(jfd.shape) - jfd).max() <= FD_TOL * max(1.0, np.abs(jfd).max())
+
+
+def test_bifurcation_family_is_each_bifurcation_problem(haug, two):
+    """The one-problem family with the weights of an active set is (3.22)/(3.23) exactly."""
+    from casws.problems import bifurcation_family, bifurcation_weights
+    rng = np.random.default_rng(3)
+    for model, cases in ((haug, [(("l1.max", "l2.max", "l3.max"), None), (("l1.max", "xi3.max"), None),
+                                 (("l1.max", "l3.max"), "l3"), (("l2.min",), "l1")]),
+                         (two, [((two.constraint_names[0], two.constraint_names[2]), None)])):
+        fam = bifurcation_family(model)
+        assert bifurcation_family(model) is fam
+        for active, col in cases:
+            one = bifurcation_problem(model, active, col)
+            p = fam.pack(**bifurcation_weights(model, active, col))
+            for _ in range(5):
+                x = rng.normal(size=fam.nx)
+                f1, f2 = one.evaluate(x, [])[0], fam.evaluate(x, p)[0]
+                assert abs(f1 - f2) <= 1e-13 * max(1.0, abs(f1))
+    with pytest.raises(KeyError):
+        bifurcation_weights(haug, ("l9.max",))
+    with pytest.raises(KeyError):
+        bifurcation_weights(haug, ("l1.max",), collinear="l7")
