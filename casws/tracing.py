@@ -325,11 +325,12 @@ class Tracer:
     def reachable(self, u, hint_w=None):
         """(True, phi) if a configuration with working point u satisfies every constraint.
 
-        Tries ``phi_samples`` orientations, then refines twice around the best
-        one and the best three local maxima of the samples (a feasible
+        Tries ``phi_samples`` orientations, then refines tenfold, twice, around
+        the best one and the best three local maxima of the samples (a feasible
         orientation window narrower than the sample spacing is still found when
         a sample near it is close to feasible, even if another orientation
-        range has a better sample).
+        range has a better sample), and up to ``REACH_ROUNDS`` times while the
+        best margin is close enough to zero for a finer window to exist.
         """
         u = np.asarray(u, float)
         if not self.m.has_w:
@@ -347,7 +348,13 @@ class Tracer:
         peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
         cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
         phc, val = ph[cen].astype(float), mm[cen].astype(float)
-        for _ in range(2):
+        lip = 2.0 * self._phi_tol() / step          # bound on |d margin / d phi| (scaled)
+        for rnd in range(self.REACH_ROUNDS):
+            # Past the second round, only while the best margin is within what the next
+            # rounds could still gain (|d margin / d phi| times twice the window searched):
+            # windows of 1e-5 rad occur where two length limits nearly meet (a slit's mouth).
+            if rnd >= 2 and val.max() < -lip * 2.0 * step:
+                break
             loc = phc[:, None] + np.linspace(-step, step, 21)[None, :]
             m2 = self.min_margins(np.repeat(u[None], loc.size, axis=0), loc.ravel()).reshape(loc.shape)
             j = np.argmax(m2, axis=1)
@@ -358,6 +365,10 @@ class Tracer:
                 return True, float(phc[np.argmax(val)])
             step /= 10
         return False, float(phc[np.argmax(val)])
+
+    #: Most rounds of the orientation refinement in :meth:`reachable` (each tenfold finer):
+    #: feasible windows down to about 2 pi / phi_samples / 10^5 (5e-7 rad by default) are found.
+    REACH_ROUNDS = 6
 
     # ------------------------------------------------------------- samples
     def bbox(self):
@@ -1060,15 +1071,21 @@ class Tracer:
         return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
 
     # ------------------------------------------------------------ bifurcation
-    def insert_bifurcations(self, pts):
-        """Step (vi) of 4.2.9: locate the corners where the active set changes, insert in order."""
+    def insert_bifurcations(self, pts, closed=True):
+        """Step (vi) of 4.2.9: locate the corners where the active set changes, insert in order.
+
+        With ``closed`` False, ``pts`` is an open chain: its last and first points are not
+        neighbours.
+        """
         out = [pts[0]]
         n = len(pts)
         dof = self.m.dof
         legs = [leg.name for leg in self.m.legs]
-        for i in range(1, n + 1):
+        for i in range(1, n + 1 if closed else n):
             a, b = pts[i - 1], pts[i % n]
-            prev, nxt = pts[i - 2].u, pts[(i + 1) % n].u
+            # an open chain's ends have no outer neighbour (a zero step: no turn to test)
+            prev = pts[i - 2].u if closed or i >= 2 else a.u
+            nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
             if a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active):
                 if i < n:
                     out.append(b)
@@ -1403,6 +1420,11 @@ class Tracer:
                         pts, changed = res[0], True
                 if changed:
                     loops[k] = (comp, knd, self.insert_bifurcations(pts), closed)
+        # The segment check of run() tests every segment longer than a quarter of the shortest
+        # chord used anywhere: corners cut at that scale get their tips (:meth:`_tips`).
+        for k, (comp, knd, pts, closed) in enumerate(loops):
+            if closed and len(pts) >= 3:
+                loops[k] = (comp, knd, self._tips(pts, range(len(pts)), 0.25 * self._lmin)[0], closed)
 
     def _trace_between(self, a: _Pt, b: _Pt, l, budget):
         """The points strictly between boundary points a and b, chord-traced with chord l
@@ -1451,8 +1473,11 @@ class Tracer:
             sub = self._trace_between(a, b, lh, budget)
             if sub is None:
                 continue
+            # its corners first: a chord across one (a slit's sharp tip) would fail the check
+            sub = self.insert_bifurcations([a] + sub + [b], closed=False)[1:-1]
             cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
             idx = np.arange(i0, i0 + len(sub) + 1)
+            cand, idx = self._tips(cand, idx, 0.25 * lh)
             cxy = np.array([p.u for p in cand])
             phis = [p.w for p in cand] if self.m.has_w else None
             if self._bad_segments(cxy, phis, 0.25 * lh, idx=idx) or self._self_crossing(cxy, idx):
@@ -1464,6 +1489,57 @@ class Tracer:
             self._lmin = min(self._lmin, lh)
             return cand, lh
         return None
+
+    def _tips(self, pts, idx, lmin, rounds=3):
+        """Tips put on the segments pts[i] -> pts[i+1] (i in idx) that cut one off.
+
+        A corner where the active set does not change (the tip of a slit's wall, where
+        the feasible orientation window closes and the projection of one bifurcation
+        path turns back) has no bifurcation point, and a chord always cuts it off, by
+        nearly the chord's length.  Its tip is the feasible point nearest a target
+        outside the segment (the nearest-feasible problem, started in the part cut
+        off).  Returns the points and the indices of the segments now in the stretch.
+        """
+        idx = list(idx)
+        for _ in range(rounds):
+            xy = np.array([p.u for p in pts])
+            phis = [p.w for p in pts] if self.m.has_w else None
+            bad = self._bad_segments(xy, phis, lmin, idx=idx)
+            added = 0
+            for i in sorted(bad, reverse=True):
+                tip = self._tip(pts[i], pts[(i + 1) % len(pts)])
+                if tip is not None:
+                    pts = pts[:i + 1] + [tip] + pts[i + 1:]
+                    added += 1
+            if not added:
+                break
+            idx = list(range(idx[0], idx[-1] + added + 1))
+        return pts, idx
+
+    def _tip(self, a: _Pt, b: _Pt):
+        """The boundary point nearest a target a segment's length outside ab's middle, when
+        ab cuts off a part of the workspace (a point a quarter of its length outside is
+        reachable) and the point lies beside ab, outside it; else None."""
+        d = b.u - a.u
+        ln = float(np.hypot(*d))
+        if ln <= 1e-12 * self.L:
+            return None
+        out = np.array([d[1], -d[0]]) / ln                 # right of ab: outside
+        mid = 0.5 * (a.u + b.u)
+        hint = None if a.w is None else [a.w, b.w]
+        ok, w0 = self.reachable(mid + 0.25 * ln * out, hint)
+        target = mid + ln * out
+        if not ok or self.reachable(target, hint)[0]:
+            return None
+        r = self.solve(self.nearest, self.x_of(mid + 0.25 * ln * out, w0), self.nearest.pack(ut=target), "tip")
+        if not r.success:
+            return None
+        # the nearest feasible point to an unreachable target is on the boundary
+        u, w = self.uw_of(r.x)
+        t = float(np.dot(u - a.u, d)) / ln ** 2
+        if not (0.0 < t < 1.0 and float(np.dot(u - mid, out)) > 0.25 * ln and self.reachable(u, w)[0]):
+            return None
+        return _Pt(u, w, self.model_active(r), out)
 
     @staticmethod
     def _self_crossing(xy, idx):

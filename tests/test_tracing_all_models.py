@@ -38,15 +38,7 @@ STEMS = sorted(p.stem for p in MODELS.glob("*.yaml"))
 COMPONENTS = {"two_leg_L2": 1}
 
 
-#: Known failures, each reported incomplete by the trace itself (so never a wrong result that
-#: looks complete); strict, so that a fix shows up as XPASS.
-KNOWN = {("merlet_M4_centroid", "ray", "ipopt"):
-         "issue 4: the rays jump the 0.06-wide slit; after its local chord re-trace, 4 short ray segments "
-         "at the slit's mouth fail the final segment check, so the result is reported incomplete"}
-
-CASES = [pytest.param(stem, method, solver, marks=[pytest.mark.xfail(strict=True, reason=KNOWN[stem, method, solver])]
-                      if (stem, method, solver) in KNOWN else [])
-         for stem in STEMS for method in ("chord", "ray") for solver in ("lfopc", "ipopt")]
+CASES = [(stem, method, solver) for stem in STEMS for method in ("chord", "ray") for solver in ("lfopc", "ipopt")]
 
 
 @pytest.mark.parametrize("stem, method, solver", CASES)
