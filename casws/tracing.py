@@ -184,6 +184,7 @@ class _Pt:
     label: str | None = None
     pi: bool = False
     switched: bool = False    # chord step moved to an earlier feasible point by the arc check
+    bnd: bool | None = None   # Tracer.on_boundary(u, s1), when already known
 
 
 class Tracer:
@@ -214,6 +215,7 @@ class Tracer:
         self.missing = []
         self.radiating = []
         self._gscale = np.array([self.L if u == "length" else 1.0 for u in model.constraint_units])
+        self._lengths_only = all(u == "length" for u in model.constraint_units)   # no joint or phi limits
         self._redundant_names = {f"{leg.name}.{s}" for leg in model.legs
                                  if math.hypot(*leg.platform_xy) <= 1e-12 * max(1.0, self.L)
                                  for s in ("min", "max")} if model.has_w else set()
@@ -344,6 +346,10 @@ class Tracer:
             return True, float(ph[k])
         K = self.opts.phi_samples
         step = 2 * math.pi / K
+        if self._lengths_only and mm[:K].max() < -self._phi_tol():
+            # no orientation between the samples can reach zero: a proof when every constraint
+            # is a leg length (the bound of _phi_tol holds everywhere, feasible or not)
+            return False, float(ph[k])
         reg = mm[:K]
         peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
         cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
@@ -755,13 +761,15 @@ class Tracer:
             r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
         if not r.success:
             return None
-        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
+        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s, bnd=True)
         if not self.on_boundary(u, pt.s1):
             # a local maximum (minimum) inside the workspace, optimal in (u, phi) but not in u
             # alone: go on along the ray, outwards (towards u0)
             pt2 = self._outwards(pt, pt.s1)
+            pt.bnd = False
             if pt2 is not None:
                 pt = pt2
+                pt.bnd = True         # _outwards stops where on_boundary holds
         e = 1e-3 * self.l
         for _ in range(3):
             # A solution on a path that runs inside the workspace (past a P-I point, 4.2.6): a
@@ -774,7 +782,10 @@ class Tracer:
                 break
             pt = _Pt(u2, w2, self.model_active(r2), pt.s1)
         if farthest and sense > 0:
-            pt = self._farthest(u0, w0, pt, s)
+            pt2 = self._farthest(u0, w0, pt, s)
+            if pt2 is not pt:
+                pt2.bnd = None
+            pt = pt2
         return pt
 
     def _farthest(self, u0, w0, pt: _Pt, s):
@@ -1048,7 +1059,7 @@ class Tracer:
             arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
             if dstep > 2.0 * max(prev, 2.0 * arc):
                 return out, k
-            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
+            if not (t.bnd if t.bnd is not None else self.on_boundary(t.u, t.s1)) or self._crosses(last, t.u, others):
                 return out, k
             out.append(t)
             last, prev = t.u, dstep
@@ -1228,7 +1239,11 @@ class Tracer:
     def component(self, u0, w0):
         """Outer boundary of one component, with the +phi/-phi passes where redundant (chapter 5)."""
         pts, closed = self.trace_outer(u0, w0, 0.0)
-        if self.opts.redundancy and pts and self._redundant_loop(pts):
+        # Not by the ray method: with (5.8), a redundant ray of problem (i) is polished with
+        # the plain objective (ray_at), and the farthest point of the ray does not depend on
+        # phi; the +phi and -phi passes would retrace the same x-y boundary (scripts/
+        # reproduce_thesis.py, Figure 5-3: to 3e-14), only with other orientations.
+        if self.opts.redundancy and self.method == "chord" and pts and self._redundant_loop(pts):
             self.log("  redundant boundary: tracing with the +phi and -phi modifications (5.8)/(5.9)")
             passes = [(pts, closed)]
             for sign in (1.0, -1.0):
@@ -1326,10 +1341,16 @@ class Tracer:
     def _phi_tol(self):
         """How far below zero the best sampled margin of a point may be while the point is
         reachable in an orientation window between the samples: a margin rises by at most
-        its phi-derivative, below 1 + |p_i| / l_i, times half the sample spacing."""
+        its phi-derivative times half the sample spacing.  The derivative of a leg length
+        |P - b_i + R(phi) p_i| is at most |p_i| (|p_i| / L scaled); that of a joint angle
+        or of phi itself is below 1 + |p_i| / l_i."""
         if not self.m.has_w:
             return 0.0
-        lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
+        pn = [math.hypot(*leg.platform_xy) for leg in self.m.legs]
+        if self._lengths_only:
+            lip = max(pn) / self.L
+        else:
+            lip = 1.0 + max(p / max(leg.min, 1e-3 * self.L) for p, leg in zip(pn, self.m.legs))
         return lip * math.pi / self.opts.phi_samples
 
     def _bad_segments(self, xy, phis, lmin, idx=None):
