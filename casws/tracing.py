@@ -1387,9 +1387,9 @@ class Tracer:
             if phis is not None:
                 pa, pb = phis[i], phis[(i + 1) % n]
                 hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
-            ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
-            outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
-            if not any(ins) or all(outs):
+            # lazily: the first reachable point inside, the first unreachable one outside decide
+            inside = any(self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01))
+            if not inside or all(self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)):
                 # A loop that passes through a pinch (two parts of the workspace touching at
                 # a point, e.g. tangent leg circles) runs by this segment a second time there.
                 others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
@@ -1586,9 +1586,18 @@ class Tracer:
         n = len(xy)
         idx = np.asarray(idx, int) % n
         out = np.full(len(idx), np.inf)
+        a, b = xy[idx], xy[(idx + 1) % n]
+        ab = b - a
+        den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
         for v in voids:
-            d = [min(_dist_to_polyline(v, xy[[i, (i + 1) % n]], closed=False).min(),
-                     _dist_to_polyline(xy[[i, (i + 1) % n]], v).min()) for i in idx]
+            v = np.asarray(v, float).reshape(-1, 2)
+            ends = _dist_to_polyline(xy, v)                          # the segments' ends to the void
+            d = np.minimum(ends[idx], ends[(idx + 1) % n])
+            for k in range(0, len(idx), 512):                       # the void's points to the segments
+                sl = slice(k, k + 512)
+                t = np.clip(((v[:, None, :] - a[None, sl]) * ab[None, sl]).sum(axis=2) / den[None, sl], 0.0, 1.0)
+                gap = v[:, None, :] - (a[None, sl] + t[..., None] * ab[None, sl])
+                d[sl] = np.minimum(d[sl], np.sqrt((gap ** 2).sum(axis=2)).min(axis=0))
             out = np.minimum(out, d)
         return out
 
