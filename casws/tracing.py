@@ -1521,8 +1521,8 @@ class Tracer:
         outside the segment (the nearest-feasible problem, started in the part cut
         off).  Returns the points and the indices of the segments now in the stretch.
         """
-        idx = list(idx)
-        for _ in range(rounds):
+        idx = list(idx)                        # contiguous: the segments of one stretch
+        for _ in range(rounds if idx else 0):
             xy = np.array([p.u for p in pts])
             phis = [p.w for p in pts] if self.m.has_w else None
             bad = self._bad_segments(xy, phis, lmin, idx=idx)
