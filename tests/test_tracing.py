@@ -298,3 +298,51 @@ def test_overlapping_components_are_detected(traced):
     for p in outer[1].points:
         p.x += 0.25 * width
     assert tr._overlapping(twice) == [(outer[0].component, outer[1].component)]
+
+
+def _m4_tracer(solver="ipopt"):
+    return load_model(MODELS / "merlet_M4_centroid.yaml"), Tracer(load_model(MODELS / "merlet_M4_centroid.yaml"),
+                                                                    "ray", solver, TraceOptions())
+
+
+def test_reachable_finds_the_narrow_windows_at_the_slit_mouth():
+    # At the mouth of merlet_M4_centroid's slit, l1 >= 2 and l3 >= 10 leave feasible orientation
+    # windows of 1e-5 rad (exact: casws.grid.phi_intervals), far below the 120 samples' spacing.
+    # The oracle must agree with the exact membership there, except within 1e-6 rad windows
+    # (the end of its refinement) and 1e-9 of the boundary.
+    from casws.grid import phi_intervals
+    model, tr = _m4_tracer()
+    pts = np.vstack([np.stack(np.meshgrid(np.linspace(x0, x1, 13), np.linspace(y0, y1, 13)), -1).reshape(-1, 2)
+                     for x0, x1, y0, y1 in ((0.02, 0.06, 1.13, 1.16), (-0.035, -0.015, 1.155, 1.18))])
+    exact = membership(model, pts[:, 0], pts[:, 1])
+    widths = [max((b - a for a, b in phi_intervals(model, x, y)), default=0.0) for x, y in pts]
+    assert 0 < min(w for w in widths if w > 0) < 1e-4 and exact.sum() >= 10 and (~exact).sum() >= 10
+    for (x, y), ok, w in zip(pts, exact, widths):
+        if ok and w < 1e-6:
+            continue
+        got, phi = tr.reachable(np.array([x, y]))
+        assert got == ok, (x, y, w)
+        if ok:
+            assert any(a - 1e-9 <= phi + k * 2 * np.pi <= b + 1e-9 for a, b in phi_intervals(model, x, y)
+                       for k in (-1, 0, 1))
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
+def test_tip_of_a_slit_wall(solver):
+    # The upper wall of the slit ends in a tip where the active set (l1.min, l3.min) does not
+    # change, so no bifurcation point marks it.  A chord between the wall's two sides cuts it
+    # off and fails the segment check; the inserted tip is the workspace's extreme point in the
+    # chord's outward normal, against dense exact membership (spacing 5e-5).
+    from casws.tracing import _Pt
+    model, tr = _m4_tracer(solver)
+    a = _Pt(np.array([-0.02988, 1.15954]), -3.12363, ("l1.min", "l3.min"), np.zeros(2))
+    b = _Pt(np.array([-0.02541, 1.17189]), 3.13752, ("l1.min", "l3.min"), np.zeros(2))
+    assert tr._bad_segments(np.array([a.u, b.u, b.u + [-1.0, 1.0]]), [a.w, b.w, b.w], 0.0, idx=[0]) == [0]
+    tip = tr._tip(a, b)
+    assert tip is not None and membership(model, tip.u[:1], tip.u[1:], tol=1e-9)[0]
+    d = b.u - a.u
+    out = np.array([d[1], -d[0]]) / np.hypot(*d)
+    g = tip.u + np.stack(np.meshgrid(*(2 * [np.linspace(-0.005, 0.005, 201)])), -1).reshape(-1, 2)
+    inside = membership(model, g[:, 0], g[:, 1])
+    assert inside.sum() > 100
+    assert abs(float(((g[inside] - tip.u) @ out).max())) <= 1e-4
