@@ -26,9 +26,10 @@ and projection-intersection (P-I) points:
    problem and then the chord method (clockwise by construction).
 5. *Redundancy* (chapter 5): where the only active inequality is a length
    limit of a leg attached at the working point, phi is not unique; the
-   sub-problems then use the modified objectives (5.8)/(5.9), and the
-   component is traced with the +phi and the -phi modification and the two
-   boundaries are superposed (the one enclosing the other's points is kept).
+   sub-problems then use the modified objectives (5.8)/(5.9), and (by the
+   chord method) the component is traced with the +phi and the -phi
+   modification and the two boundaries are superposed (the one enclosing the
+   other's points is kept).
 6. *Bifurcation points* (2.2.6, 3.3, step (vi) of 4.2.9): wherever the
    active set changes between neighbours, the least squares (3.22) or
    (3.23) locates the corner, which is inserted in order and labelled with
@@ -1237,7 +1238,8 @@ class Tracer:
         return any(self.redundant(p.active) for p in pts)
 
     def component(self, u0, w0):
-        """Outer boundary of one component, with the +phi/-phi passes where redundant (chapter 5)."""
+        """Outer boundary of one component, with the chord method's +phi/-phi passes where
+        redundant (chapter 5)."""
         pts, closed = self.trace_outer(u0, w0, 0.0)
         # Not by the ray method: with (5.8), a redundant ray of problem (i) is polished with
         # the plain objective (ray_at), and the farthest point of the ray does not depend on
