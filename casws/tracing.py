@@ -26,9 +26,10 @@ and projection-intersection (P-I) points:
    problem and then the chord method (clockwise by construction).
 5. *Redundancy* (chapter 5): where the only active inequality is a length
    limit of a leg attached at the working point, phi is not unique; the
-   sub-problems then use the modified objectives (5.8)/(5.9), and the
-   component is traced with the +phi and the -phi modification and the two
-   boundaries are superposed (the one enclosing the other's points is kept).
+   sub-problems then use the modified objectives (5.8)/(5.9), and (by the
+   chord method) the component is traced with the +phi and the -phi
+   modification and the two boundaries are superposed (the one enclosing the
+   other's points is kept).
 6. *Bifurcation points* (2.2.6, 3.3, step (vi) of 4.2.9): wherever the
    active set changes between neighbours, the least squares (3.22) or
    (3.23) locates the corner, which is inserted in order and labelled with
@@ -184,6 +185,7 @@ class _Pt:
     label: str | None = None
     pi: bool = False
     switched: bool = False    # chord step moved to an earlier feasible point by the arc check
+    bnd: bool | None = None   # Tracer.on_boundary(u, s1), when already known
 
 
 class Tracer:
@@ -214,6 +216,7 @@ class Tracer:
         self.missing = []
         self.radiating = []
         self._gscale = np.array([self.L if u == "length" else 1.0 for u in model.constraint_units])
+        self._lengths_only = all(u == "length" for u in model.constraint_units)   # no joint or phi limits
         self._redundant_names = {f"{leg.name}.{s}" for leg in model.legs
                                  if math.hypot(*leg.platform_xy) <= 1e-12 * max(1.0, self.L)
                                  for s in ("min", "max")} if model.has_w else set()
@@ -326,11 +329,12 @@ class Tracer:
     def reachable(self, u, hint_w=None):
         """(True, phi) if a configuration with working point u satisfies every constraint.
 
-        Tries ``phi_samples`` orientations, then refines twice around the best
-        one and the best three local maxima of the samples (a feasible
+        Tries ``phi_samples`` orientations, then refines tenfold, twice, around
+        the best one and the best three local maxima of the samples (a feasible
         orientation window narrower than the sample spacing is still found when
         a sample near it is close to feasible, even if another orientation
-        range has a better sample).
+        range has a better sample), and up to ``REACH_ROUNDS`` times while the
+        best margin is close enough to zero for a finer window to exist.
         """
         u = np.asarray(u, float)
         if not self.m.has_w:
@@ -344,11 +348,21 @@ class Tracer:
             return True, float(ph[k])
         K = self.opts.phi_samples
         step = 2 * math.pi / K
+        if self._lengths_only and mm[:K].max() < -self._phi_tol():
+            # no orientation between the samples can reach zero: a proof when every constraint
+            # is a leg length (the bound of _phi_tol holds everywhere, feasible or not)
+            return False, float(ph[k])
         reg = mm[:K]
         peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
         cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
         phc, val = ph[cen].astype(float), mm[cen].astype(float)
-        for _ in range(2):
+        lip = 2.0 * self._phi_tol() / step          # bound on |d margin / d phi| (scaled)
+        for rnd in range(self.REACH_ROUNDS):
+            # Past the second round, only while the best margin is within what the next
+            # rounds could still gain (|d margin / d phi| times twice the window searched):
+            # windows of 1e-5 rad occur where two length limits nearly meet (a slit's mouth).
+            if rnd >= 2 and val.max() < -lip * 2.0 * step:
+                break
             loc = phc[:, None] + np.linspace(-step, step, 21)[None, :]
             m2 = self.min_margins(np.repeat(u[None], loc.size, axis=0), loc.ravel()).reshape(loc.shape)
             j = np.argmax(m2, axis=1)
@@ -359,6 +373,10 @@ class Tracer:
                 return True, float(phc[np.argmax(val)])
             step /= 10
         return False, float(phc[np.argmax(val)])
+
+    #: Most rounds of the orientation refinement in :meth:`reachable` (each tenfold finer):
+    #: feasible windows down to about 2 pi / phi_samples / 10^5 (5e-7 rad by default) are found.
+    REACH_ROUNDS = 6
 
     # ------------------------------------------------------------- samples
     def bbox(self):
@@ -745,13 +763,15 @@ class Tracer:
             r, u, w = self.ray_point(u0, w0, s, sense=sense)       # cold start from u0
         if not r.success:
             return None
-        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s)
+        pt = _Pt(u, w, self.model_active(r), s if sense > 0 else -s, bnd=True)
         if not self.on_boundary(u, pt.s1):
             # a local maximum (minimum) inside the workspace, optimal in (u, phi) but not in u
             # alone: go on along the ray, outwards (towards u0)
             pt2 = self._outwards(pt, pt.s1)
+            pt.bnd = False
             if pt2 is not None:
                 pt = pt2
+                pt.bnd = True         # _outwards stops where on_boundary holds
         e = 1e-3 * self.l
         for _ in range(3):
             # A solution on a path that runs inside the workspace (past a P-I point, 4.2.6): a
@@ -764,7 +784,10 @@ class Tracer:
                 break
             pt = _Pt(u2, w2, self.model_active(r2), pt.s1)
         if farthest and sense > 0:
-            pt = self._farthest(u0, w0, pt, s)
+            pt2 = self._farthest(u0, w0, pt, s)
+            if pt2 is not pt:
+                pt2.bnd = None
+            pt = pt2
         return pt
 
     def _farthest(self, u0, w0, pt: _Pt, s):
@@ -1038,7 +1061,7 @@ class Tracer:
             arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
             if dstep > 2.0 * max(prev, 2.0 * arc):
                 return out, k
-            if not self.on_boundary(t.u, t.s1) or self._crosses(last, t.u, others):
+            if not (t.bnd if t.bnd is not None else self.on_boundary(t.u, t.s1)) or self._crosses(last, t.u, others):
                 return out, k
             out.append(t)
             last, prev = t.u, dstep
@@ -1061,15 +1084,21 @@ class Tracer:
         return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
 
     # ------------------------------------------------------------ bifurcation
-    def insert_bifurcations(self, pts):
-        """Step (vi) of 4.2.9: locate the corners where the active set changes, insert in order."""
+    def insert_bifurcations(self, pts, closed=True):
+        """Step (vi) of 4.2.9: locate the corners where the active set changes, insert in order.
+
+        With ``closed`` False, ``pts`` is an open chain: its last and first points are not
+        neighbours.
+        """
         out = [pts[0]]
         n = len(pts)
         dof = self.m.dof
         legs = [leg.name for leg in self.m.legs]
-        for i in range(1, n + 1):
+        for i in range(1, n + 1 if closed else n):
             a, b = pts[i - 1], pts[i % n]
-            prev, nxt = pts[i - 2].u, pts[(i + 1) % n].u
+            # an open chain's ends have no outer neighbour (a zero step: no turn to test)
+            prev = pts[i - 2].u if closed or i >= 2 else a.u
+            nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
             if a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active):
                 if i < n:
                     out.append(b)
@@ -1211,9 +1240,14 @@ class Tracer:
         return any(self.redundant(p.active) for p in pts)
 
     def component(self, u0, w0):
-        """Outer boundary of one component, with the +phi/-phi passes where redundant (chapter 5)."""
+        """Outer boundary of one component, with the chord method's +phi/-phi passes where
+        redundant (chapter 5)."""
         pts, closed = self.trace_outer(u0, w0, 0.0)
-        if self.opts.redundancy and pts and self._redundant_loop(pts):
+        # Not by the ray method: with (5.8), a redundant ray of problem (i) is polished with
+        # the plain objective (ray_at), and the farthest point of the ray does not depend on
+        # phi; the +phi and -phi passes would retrace the same x-y boundary (scripts/
+        # reproduce_thesis.py, Figure 5-3: to 3e-14), only with other orientations.
+        if self.opts.redundancy and self.method == "chord" and pts and self._redundant_loop(pts):
             self.log("  redundant boundary: tracing with the +phi and -phi modifications (5.8)/(5.9)")
             passes = [(pts, closed)]
             for sign in (1.0, -1.0):
@@ -1311,10 +1345,16 @@ class Tracer:
     def _phi_tol(self):
         """How far below zero the best sampled margin of a point may be while the point is
         reachable in an orientation window between the samples: a margin rises by at most
-        its phi-derivative, below 1 + |p_i| / l_i, times half the sample spacing."""
+        its phi-derivative times half the sample spacing.  The derivative of a leg length
+        |P - b_i + R(phi) p_i| is at most |p_i| (|p_i| / L scaled); that of a joint angle
+        or of phi itself is below 1 + |p_i| / l_i."""
         if not self.m.has_w:
             return 0.0
-        lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
+        pn = [math.hypot(*leg.platform_xy) for leg in self.m.legs]
+        if self._lengths_only:
+            lip = max(pn) / self.L
+        else:
+            lip = 1.0 + max(p / max(leg.min, 1e-3 * self.L) for p, leg in zip(pn, self.m.legs))
         return lip * math.pi / self.opts.phi_samples
 
     def _bad_segments(self, xy, phis, lmin, idx=None):
@@ -1351,9 +1391,9 @@ class Tracer:
             if phis is not None:
                 pa, pb = phis[i], phis[(i + 1) % n]
                 hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
-            ins = [self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01)]
-            outs = [self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)]
-            if not any(ins) or all(outs):
+            # lazily: the first reachable point inside, the first unreachable one outside decide
+            inside = any(self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01))
+            if not inside or all(self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)):
                 # A loop that passes through a pinch (two parts of the workspace touching at
                 # a point, e.g. tangent leg circles) runs by this segment a second time there.
                 others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
@@ -1405,6 +1445,11 @@ class Tracer:
                         pts, changed = res[0], True
                 if changed:
                     loops[k] = (comp, knd, self.insert_bifurcations(pts), closed)
+        # The segment check of run() tests every segment longer than a quarter of the shortest
+        # chord used anywhere: corners cut at that scale get their tips (:meth:`_tips`).
+        for k, (comp, knd, pts, closed) in enumerate(loops):
+            if closed and len(pts) >= 3:
+                loops[k] = (comp, knd, self._tips(pts, range(len(pts)), 0.25 * self._lmin)[0], closed)
 
     def _trace_between(self, a: _Pt, b: _Pt, l, budget):
         """The points strictly between boundary points a and b, chord-traced with chord l
@@ -1453,8 +1498,11 @@ class Tracer:
             sub = self._trace_between(a, b, lh, budget)
             if sub is None:
                 continue
+            # its corners first: a chord across one (a slit's sharp tip) would fail the check
+            sub = self.insert_bifurcations([a] + sub + [b], closed=False)[1:-1]
             cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
             idx = np.arange(i0, i0 + len(sub) + 1)
+            cand, idx = self._tips(cand, idx, 0.25 * lh)
             cxy = np.array([p.u for p in cand])
             phis = [p.w for p in cand] if self.m.has_w else None
             if self._bad_segments(cxy, phis, 0.25 * lh, idx=idx) or self._self_crossing(cxy, idx):
@@ -1466,6 +1514,57 @@ class Tracer:
             self._lmin = min(self._lmin, lh)
             return cand, lh
         return None
+
+    def _tips(self, pts, idx, lmin, rounds=3):
+        """Tips put on the segments pts[i] -> pts[i+1] (i in idx) that cut one off.
+
+        A corner where the active set does not change (the tip of a slit's wall, where
+        the feasible orientation window closes and the projection of one bifurcation
+        path turns back) has no bifurcation point, and a chord always cuts it off, by
+        nearly the chord's length.  Its tip is the feasible point nearest a target
+        outside the segment (the nearest-feasible problem, started in the part cut
+        off).  Returns the points and the indices of the segments now in the stretch.
+        """
+        idx = list(idx)                        # contiguous: the segments of one stretch
+        for _ in range(rounds if idx else 0):
+            xy = np.array([p.u for p in pts])
+            phis = [p.w for p in pts] if self.m.has_w else None
+            bad = self._bad_segments(xy, phis, lmin, idx=idx)
+            added = 0
+            for i in sorted(bad, reverse=True):
+                tip = self._tip(pts[i], pts[(i + 1) % len(pts)])
+                if tip is not None:
+                    pts = pts[:i + 1] + [tip] + pts[i + 1:]
+                    added += 1
+            if not added:
+                break
+            idx = list(range(idx[0], idx[-1] + added + 1))
+        return pts, idx
+
+    def _tip(self, a: _Pt, b: _Pt):
+        """The boundary point nearest a target a segment's length outside ab's middle, when
+        ab cuts off a part of the workspace (a point a quarter of its length outside is
+        reachable) and the point lies beside ab, outside it; else None."""
+        d = b.u - a.u
+        ln = float(np.hypot(*d))
+        if ln <= 1e-12 * self.L:
+            return None
+        out = np.array([d[1], -d[0]]) / ln                 # right of ab: outside
+        mid = 0.5 * (a.u + b.u)
+        hint = None if a.w is None else [a.w, b.w]
+        ok, w0 = self.reachable(mid + 0.25 * ln * out, hint)
+        target = mid + ln * out
+        if not ok or self.reachable(target, hint)[0]:
+            return None
+        r = self.solve(self.nearest, self.x_of(mid + 0.25 * ln * out, w0), self.nearest.pack(ut=target), "tip")
+        if not r.success:
+            return None
+        # the nearest feasible point to an unreachable target is on the boundary
+        u, w = self.uw_of(r.x)
+        t = float(np.dot(u - a.u, d)) / ln ** 2
+        if not (0.0 < t < 1.0 and float(np.dot(u - mid, out)) > 0.25 * ln and self.reachable(u, w)[0]):
+            return None
+        return _Pt(u, w, self.model_active(r), out)
 
     @staticmethod
     def _self_crossing(xy, idx):
@@ -1491,9 +1590,18 @@ class Tracer:
         n = len(xy)
         idx = np.asarray(idx, int) % n
         out = np.full(len(idx), np.inf)
+        a, b = xy[idx], xy[(idx + 1) % n]
+        ab = b - a
+        den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
         for v in voids:
-            d = [min(_dist_to_polyline(v, xy[[i, (i + 1) % n]], closed=False).min(),
-                     _dist_to_polyline(xy[[i, (i + 1) % n]], v).min()) for i in idx]
+            v = np.asarray(v, float).reshape(-1, 2)
+            ends = _dist_to_polyline(xy, v)                          # the segments' ends to the void
+            d = np.minimum(ends[idx], ends[(idx + 1) % n])
+            for k in range(0, len(idx), 512):                       # the void's points to the segments
+                sl = slice(k, k + 512)
+                t = np.clip(((v[:, None, :] - a[None, sl]) * ab[None, sl]).sum(axis=2) / den[None, sl], 0.0, 1.0)
+                gap = v[:, None, :] - (a[None, sl] + t[..., None] * ab[None, sl])
+                d[sl] = np.minimum(d[sl], np.sqrt((gap ** 2).sum(axis=2)).min(axis=0))
             out = np.minimum(out, d)
         return out
 
