@@ -339,7 +339,7 @@ def _inward_normals(xy):
     return nrm / np.maximum(np.hypot(nrm[:, 0], nrm[:, 1]), 1e-300)[:, None]
 
 
-def _refine(wc: WorstCase, xy, step, tol, only=None):
+def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
     """Move every point onto the zero of the worst-case margin along the boundary normal.
 
     A point with a negative worst-case margin (the superset's boundary points)
@@ -347,7 +347,10 @@ def _refine(wc: WorstCase, xy, step, tol, only=None):
     of a chord) outward.  Returns (refined xy, worst margin, worst phi, moved
     mask, failed mask).  The root is bracketed by doubling from ``step / 64``
     up to ``4 step``, then located by 40 bisections (``4 step / 2**40``).
-    ``only``: a mask of the points to treat (default all).
+    ``only``: a mask of the points to treat (default all).  ``toward``: per point, a point
+    on the other side of the worst-case boundary to search towards instead of the normal
+    (rows of NaN: none); a corner point outside a sharp corner can lie beside the set, where
+    its normal misses it, but not the middle of the chord it replaces.
     """
     xy = np.array(xy, float)
     m, ph = wc.worst(xy)
@@ -362,6 +365,16 @@ def _refine(wc: WorstCase, xy, step, tol, only=None):
     p0 = xy[bad]
     lo = np.zeros(len(bad))                   # sign * worst margin < 0 at lo
     hi = np.full(len(bad), np.nan)            # >= 0 at hi
+    if toward is not None:
+        tw = np.asarray(toward, float)[bad]
+        dv = tw - p0
+        ln = np.hypot(dv[:, 0], dv[:, 1])
+        use = np.flatnonzero(np.isfinite(ln) & (ln > 0))
+        if len(use):
+            mt, _ = wc.worst(tw[use])
+            use = use[mt * sign[use] >= 0]
+            nrm[use] = dv[use] / ln[use, None]
+            hi[use] = ln[use]
     for flip in (1.0, -1.0):             # the other way too: a normal is reversed where the loop folds
         t = step / 64
         open0 = np.isnan(hi)
@@ -526,6 +539,34 @@ def _remap(model, p: BoundaryPoint, names, phi, active=None):
                          label=_label(model, act) if bif else None, pi_point=bool(p.pi_point))
 
 
+def _copy_of(derived, name):
+    """The orientation index k of a constraint of a :func:`frozen_model` (``l1@k.min``, or a joint
+    angle of leg ``l1@k`` by its 1-based leg position, ``xi4.max``)."""
+    head = name.rsplit(".", 1)[0]
+    if "@" not in head:
+        head = derived.legs[int(head.lstrip("xizeta")) - 1].name
+    return int(head.split("@")[1]) if "@" in head else 0
+
+
+def _true_points(points, names, derived, k, periodic):
+    """The points of a superset loop without its corners between neighbouring copies of one
+    constraint.
+
+    Where the active copy of a constraint changes from phi_k to phi_k+1, the superset has a
+    corner, but the worst-case boundary is smooth there (the envelope of the copies) and lies
+    about one sample's dip, O(h^2), farther in.  Moved there along their own normals, such a
+    corner and the chord point next to it can cross and fold the loop.  A corner between copies
+    farther apart (the worst phi jumps, as between the ends of the range) is a true corner.
+    """
+    def spurious(p):
+        if p.pi_point or not p.bifurcation or len({names.get(a, a) for a in p.active}) > 1:
+            return False
+        ks = sorted({_copy_of(derived, a) for a in p.active})
+        return len(ks) == 2 and (ks[1] - ks[0] == 1 or (periodic and ks[1] - ks[0] == k - 1))
+    keep = [p for p in points if not spurious(p)]
+    return keep if len(keep) >= 3 else list(points)
+
+
 def _densify(points, step):
     """The loop with a point inserted in the middle of every segment longer than ``step``
     (active set empty until refined): the chord polygon's area error falls fourfold."""
@@ -557,6 +598,16 @@ def _corner(xy, i):
     return mid
 
 
+def _cuts_corner(xy, i, gap=0.02):
+    """Whether the tangents at the ends of segment i meet more than ``gap`` of its length
+    away from it (a chord across a corner, not along a smooth arc)."""
+    a, b = xy[i], xy[(i + 1) % len(xy)]
+    d = b - a
+    ln = math.hypot(*d)
+    c = _corner(xy, i) - a
+    return ln > 0 and abs(d[0] * c[1] - d[1] * c[0]) > gap * ln * ln
+
+
 def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace, phi_range):
     """Step 2 of the module docstring on every loop of ``ws`` (in place).
 
@@ -582,26 +633,37 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
     for lp in ws.loops:
         if len(lp.points) < 3:
             continue
-        src = _densify(lp.points, 0.5 * tracer.l) if lp.closed else list(lp.points)
+        if lp.closed:
+            pts0 = _true_points(lp.points, names, tracer.m, ws.stats["orientation_samples"], wc.periodic)
+            src = _densify(pts0, 0.5 * tracer.l)
+        else:
+            src = list(lp.points)
         xy0 = np.array([[p.x, p.y] for p in src])
         xy, m, ph, moved, failed = _refine(wc, xy0, tracer.l, tol)
         fresh = moved | np.array([not p.legs for p in src])
+        # The superset's true corners, moved along their normals, slide along one of the two
+        # arcs that meet there: the segment on the other side then cuts the corner.
+        corner = np.array([p.bifurcation for p in src])
         for _ in range(CORNER_ROUNDS if lp.closed else 0):
             bad = set(_check_segments(wc, xy, 0.01 * tracer.l))
+            bad |= {i for i in range(len(xy)) if _cuts_corner(xy, i)}
             if not bad:
                 break
             order = []
             for i in range(len(xy)):
-                order.append((i, None))
+                order.append((i, None, None))
                 if i in bad:
-                    order.append((None, _corner(xy, i)))
+                    order.append((None, _corner(xy, i), 0.5 * (xy[i] + xy[(i + 1) % len(xy)])))
+            toward = np.array([[np.nan, np.nan] if i is not None else mid for i, _, mid in order])
+            order = [(i, c) for i, c, _ in order]
             xy = np.array([xy[i] if i is not None else c for i, c in order])
             new = np.array([i is None for i, _ in order])
             keep = [i for i, _ in order if i is not None]
             src = [src[i] if i is not None else None for i, _ in order]
             m, ph, failed = _spread(m, keep, new), _spread(ph, keep, new), _spread(failed, keep, new, False)
             fresh = _spread(fresh, keep, new, True)
-            xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new)
+            corner = new
+            xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new, toward=toward)
             m, ph = np.where(new, m2, m), np.where(new, ph2, ph)
             failed |= failed2
             n_corner += int(new.sum())
