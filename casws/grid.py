@@ -751,8 +751,10 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
         Default :func:`default_bbox` (the legs' reach, safe).  ``"tight"``
         first finds the members on a coarse grid (n // 4 nodes per axis, at
         least 60) of the default box and puts the n x n grid on their extent
-        widened by two coarse cells: finer for the same n, but a component
-        thinner than a coarse cell could be missed.  The result is the
+        widened by two coarse cells, and then by a quarter on each side where
+        members lie on the box's edge (a wedge thinner than a coarse cell
+        reaching past it): finer for the same n, but a component thinner than
+        a coarse cell could be missed.  The result is the
         workspace within bbox.
     refine : bool
         Refine every boundary crossing on a grid edge by bisection on
@@ -776,18 +778,32 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
     if int(n) != n or n < 3:
         raise ValueError(f"n: must be an integer of at least 3, got {n!r}")
     n = int(n)
+    safe = None
     if bbox is None:
         bbox = default_bbox(model)
     elif isinstance(bbox, str):
         if bbox != "tight":
             raise ValueError(f"bbox: must be (xmin, xmax, ymin, ymax) or 'tight', got {bbox!r}")
         bbox = _tight_bbox(model, max(60, n // 4), member)
-    xmin, xmax, ymin, ymax = map(float, bbox)
-    xs = np.linspace(xmin, xmax, n)
-    ys = np.linspace(ymin, ymax, n)
-    hx, hy = xs[1] - xs[0], ys[1] - ys[0]
-    X, Y = np.meshgrid(xs, ys)
-    inside = member(X, Y)
+        safe = default_bbox(model)
+    for _ in range(8):
+        xmin, xmax, ymin, ymax = map(float, bbox)
+        xs = np.linspace(xmin, xmax, n)
+        ys = np.linspace(ymin, ymax, n)
+        hx, hy = xs[1] - xs[0], ys[1] - ys[0]
+        X, Y = np.meshgrid(xs, ys)
+        inside = member(X, Y)
+        if safe is None:
+            break
+        # A wedge thinner than a coarse cell can reach past the tight box: members on an edge
+        # of the box that is not the safe box's widen that side by a quarter of the box.
+        grow = [inside[:, 0].any() and xmin > safe[0], inside[:, -1].any() and xmax < safe[1],
+                inside[0].any() and ymin > safe[2], inside[-1].any() and ymax < safe[3]]
+        if not any(grow):
+            break
+        wx, wy = 0.25 * (xmax - xmin), 0.25 * (ymax - ymin)
+        bbox = (max(safe[0], xmin - wx) if grow[0] else xmin, min(safe[1], xmax + wx) if grow[1] else xmax,
+                max(safe[2], ymin - wy) if grow[2] else ymin, min(safe[3], ymax + wy) if grow[3] else ymax)
     # Pad with one ring of outside nodes one cell beyond the box.
     pad = np.zeros((n + 2, n + 2), bool)
     pad[1:-1, 1:-1] = inside
