@@ -753,8 +753,10 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
         least 60) of the default box and puts the n x n grid on their extent
         widened by two coarse cells, and then by a quarter on each side where
         members lie on the box's edge (a wedge thinner than a coarse cell
-        reaching past it): finer for the same n, but a component thinner than
-        a coarse cell could be missed.  The result is the
+        reaching past it), or shrunk to the members' extent widened by two
+        cells where they fill less than half of the box either way: finer for
+        the same n, but a component thinner than a coarse cell could be
+        missed.  The result is the
         workspace within bbox.
     refine : bool
         Refine every boundary crossing on a grid edge by bisection on
@@ -800,7 +802,18 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
         grow = [inside[:, 0].any() and xmin > safe[0], inside[:, -1].any() and xmax < safe[1],
                 inside[0].any() and ymin > safe[2], inside[-1].any() and ymax < safe[3]]
         if not any(grow):
-            break
+            if not inside.any():
+                break
+            # Members in less than half the box either way (the coarse grid of the tight box
+            # found none or few, as for a thin sliver): the grid again on their extent, widened
+            # by two cells, as _tight_bbox does from the coarse grid.
+            jj, ii = np.nonzero(inside)
+            fit = (max(xmin, xs[ii.min()] - 2 * hx), min(xmax, xs[ii.max()] + 2 * hx),
+                   max(ymin, ys[jj.min()] - 2 * hy), min(ymax, ys[jj.max()] + 2 * hy))
+            if fit[1] - fit[0] >= 0.5 * (xmax - xmin) and fit[3] - fit[2] >= 0.5 * (ymax - ymin):
+                break
+            bbox = fit
+            continue
         wx, wy = 0.25 * (xmax - xmin), 0.25 * (ymax - ymin)
         bbox = (max(safe[0], xmin - wx) if grow[0] else xmin, min(safe[1], xmax + wx) if grow[1] else xmax,
                 max(safe[2], ymin - wy) if grow[2] else ymin, min(safe[3], ymax + wy) if grow[3] else ymax)

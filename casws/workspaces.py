@@ -57,12 +57,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .model import JointLimit, Leg, Manipulator
-from .result import BoundaryPoint, Workspace
+from .result import BoundaryPoint, Workspace, dist_to_polyline, winding
 
 __all__ = ["CLASSES", "SPACING", "check_spec", "add_class_arguments", "class_arguments", "orientation_record", "frozen_model", "inclusive_model",
            "WorstCase", "trace_class"]
@@ -72,6 +72,8 @@ CLASSES = ("maximal", "constant", "inclusive", "total", "dextrous")
 SPACING = math.radians(5.0)
 #: Orientation samples of the dextrous class over the circle.
 DEXTROUS_SAMPLES = 72
+#: Sample points per axis of the tracer's sample search on the frozen models (at least).
+FROZEN_SAMPLES = 160
 #: Rounds of corner points added where a refined segment fails the check.
 CORNER_ROUNDS = 4
 _PI = math.pi
@@ -284,13 +286,15 @@ class WorstCase:
     periodic: bool = False
     samples: int = 96
 
-    def worst(self, U):
+    def worst(self, U, sign_only=False):
         """Smallest min scaled margin over the range at each point of U (n, 2), and its phi.
 
         The range is sampled densely, then the smallest sample is refined by
         golden-section search on the bracket of its two neighbours (the
         margins are smooth in phi between the kinks of the min, so a dip
-        narrower than one sample spacing is the only one missed).
+        narrower than one sample spacing is the only one missed).  With
+        ``sign_only``, a point whose smallest sample is already negative is not
+        refined (its worst margin is negative all the same).
         """
         U = np.asarray(U, float).reshape(-1, 2)
         n = len(U)
@@ -302,28 +306,31 @@ class WorstCase:
         m = self.oracle.min_margins(np.repeat(U, len(ph), axis=0), np.tile(ph, n)).reshape(n, len(ph))
         k = m.argmin(axis=1)
         best, bphi = m[np.arange(n), k], ph[k]
-        a, b = bphi - h, bphi + h
+        sel = np.flatnonzero(best >= 0) if sign_only else np.arange(n)
+        if len(sel) == 0:
+            return best, bphi
+        Us = U[sel]
+        a, b = bphi[sel] - h, bphi[sel] + h
         if not self.periodic:
             a, b = np.maximum(a, self.lo), np.minimum(b, self.hi)
         g = 0.5 * (math.sqrt(5.0) - 1.0)
         x1, x2 = b - g * (b - a), a + g * (b - a)
-        f1, f2 = self._at(U, x1), self._at(U, x2)
-        for _ in range(40):                       # bracket shrinks to 0.618^40 ~ 4e-9 of 2h
+        f = self._at(np.vstack([Us, Us]), np.concatenate([x1, x2]))
+        f1, f2 = f[:len(sel)], f[len(sel):]
+        for _ in range(30):                       # bracket shrinks to 0.618^30 ~ 5e-7 of 2h
             left = f1 < f2
             b = np.where(left, x2, b)
             a = np.where(left, a, x1)
-            x2n = np.where(left, x1, a + g * (b - a))
-            x1n = np.where(left, b - g * (b - a), x2)
-            f2n = np.where(left, f1, np.nan)
-            f1n = np.where(left, np.nan, f2)
-            need1, need2 = np.isnan(f1n), np.isnan(f2n)
-            f1n[need1] = self._at(U[need1], x1n[need1])
-            f2n[need2] = self._at(U[need2], x2n[need2])
-            x1, x2, f1, f2 = x1n, x2n, f1n, f2n
+            # one new evaluation per point: x1 on the left, x2 on the right
+            x1, x2 = np.where(left, b - g * (b - a), x2), np.where(left, x1, a + g * (b - a))
+            fn = self._at(Us, np.where(left, x1, x2))
+            f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
         fx = np.minimum(f1, f2)
         xg = np.where(f1 <= f2, x1, x2)
-        better = fx < best
-        return np.where(better, fx, best), np.where(better, xg, bphi)
+        better = fx < best[sel]
+        best[sel] = np.where(better, fx, best[sel])
+        bphi[sel] = np.where(better, xg, bphi[sel])
+        return best, bphi
 
     def _at(self, U, phi):
         if len(U) == 0:
@@ -346,7 +353,7 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
     moves inward, one with a positive margin (a point inserted in the middle
     of a chord) outward.  Returns (refined xy, worst margin, worst phi, moved
     mask, failed mask).  The root is bracketed by doubling from ``step / 64``
-    up to ``4 step``, then located by 40 bisections (``4 step / 2**40``).
+    up to ``4 step``, then located by 32 bisections (``4 step / 2**32``).
     ``only``: a mask of the points to treat (default all).  ``toward``: per point, a point
     on the other side of the worst-case boundary to search towards instead of the normal
     (rows of NaN: none); a corner point outside a sharp corner can lie beside the set, where
@@ -371,7 +378,7 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
         ln = np.hypot(dv[:, 0], dv[:, 1])
         use = np.flatnonzero(np.isfinite(ln) & (ln > 0))
         if len(use):
-            mt, _ = wc.worst(tw[use])
+            mt, _ = wc.worst(tw[use], sign_only=True)
             use = use[mt * sign[use] >= 0]
             nrm[use] = dv[use] / ln[use, None]
             hi[use] = ln[use]
@@ -382,18 +389,18 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
         lo[open0] = 0.0
         while t <= 4 * step and np.isnan(hi).any():
             open_ = np.isnan(hi)
-            mt, _ = wc.worst(p0[open_] + t * nrm[open_])
+            mt, _ = wc.worst(p0[open_] + t * nrm[open_], sign_only=True)
             idx = np.flatnonzero(open_)
             ok = mt * sign[open_] >= 0
             hi[idx[ok]] = t
             lo[idx[~ok]] = t
             t *= 2
     found = ~np.isnan(hi)
-    for _ in range(40):
+    for _ in range(32):                  # to 4 step / 2**32
         if not found.any():
             break
         mid = 0.5 * (lo[found] + hi[found])
-        mt, _ = wc.worst(p0[found] + mid[:, None] * nrm[found])
+        mt, _ = wc.worst(p0[found] + mid[:, None] * nrm[found], sign_only=True)
         up = mt * sign[found] >= 0
         idx = np.flatnonzero(found)
         hi[idx[up]] = mid[up]
@@ -427,10 +434,10 @@ def _check_segments(wc: WorstCase, xy, min_len):
     mid = 0.5 * (a[sel] + b[sel])
     ins = np.zeros(len(sel), bool)
     for f in (0.25, 0.05, 0.01):
-        ins |= wc.worst(mid + f * ln[sel, None] * nrm)[0] >= 0
+        ins |= wc.worst(mid + f * ln[sel, None] * nrm, sign_only=True)[0] >= 0
     outs = np.ones(len(sel), bool)
     for f in (0.25, 0.05):
-        outs &= wc.worst(mid - f * ln[sel, None] * nrm)[0] >= 0
+        outs &= wc.worst(mid - f * ln[sel, None] * nrm, sign_only=True)[0] >= 0
     return list(sel[~ins | outs])
 
 
@@ -511,8 +518,20 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
         derived, names = frozen_model(model, phis)
     tracer = Tracer(derived, method, solver, opts)
     try:
-        ws = tracer.run()
+        try:
+            ws = tracer.run()
+        except TraceError:
+            if names is None or opts.samples >= FROZEN_SAMPLES:
+                raise
+            # Without an orientation each sample is one evaluation of the margins, not
+            # ``phi_samples`` of them: a finer sample search is cheap, and finds the small
+            # total workspaces of the Haug variations (0.002 of area, 0.015 wide).
+            tracer = Tracer(derived, method, solver, replace(opts, samples=FROZEN_SAMPLES))
+            ws = tracer.run()
     except TraceError as exc:
+        proof = _disjoint_constants(model, phis, method, solver, options) if workspace == "total" else None
+        if proof is not None:
+            return _empty(model, workspace, method, solver, orient, proof, True, t0)
         return _empty(model, workspace, method, solver, orient,
                       f"no feasible configuration found by the sample search, which does not prove the "
                       f"workspace empty ({exc})", False, t0)
@@ -528,6 +547,49 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
     _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace, phi_range)
     ws.stats["seconds"] = time.perf_counter() - t0
     return ws
+
+
+def _separation(a: Workspace, b: Workspace):
+    """The distance between the regions of two traced workspaces when they are disjoint
+    and farther apart than the longest chord of either, else None.
+
+    No vertex of one lies in the other (winding numbers of the loops: outer +1, void -1),
+    and every vertex is farther from the other's boundary than the longest segment of
+    either: a segment that crossed the other boundary would have an end within its own
+    length of the crossing, and a chord's bulge is far below its length.
+    """
+    out = []
+    for p, q in ((a, b), (b, a)):
+        pts = np.vstack([lp.xy for lp in p.loops])
+        if (sum(winding(lp.xy, pts) for lp in q.loops) > 0).any():
+            return None
+        out.append(min(dist_to_polyline(pts, lp.xy, lp.closed).min() for lp in q.loops))
+    seg = max(float(np.hypot(*np.diff(np.vstack([lp.xy, lp.xy[:1]]), axis=0).T).max())
+              for ws in (a, b) for lp in ws.loops)
+    d = min(out)
+    return d if d > seg else None
+
+
+def _disjoint_constants(model, phis, method, solver, options):
+    """A proof that the total workspace of the orientations ``phis`` is empty, or None.
+
+    The total workspace lies in the constant-orientation workspace at every phi of the
+    range; two of them at the samples ``phis`` (the ends first), each traced complete and
+    non-empty, that are disjoint (:func:`_separation`) leave it empty.
+    """
+    order = [phis[0], phis[-1]] + list(phis[1:-1])
+    traced = []
+    for ph in order:
+        ws = trace_class(model, "constant", phi=float(ph), method=method, solver=solver, **options)
+        if not ws.complete or not ws.loops:
+            continue
+        for ph2, other in traced:
+            d = _separation(ws, other)
+            if d is not None:
+                return (f"the constant-orientation workspaces at {math.degrees(ph2):.6g} deg and "
+                        f"{math.degrees(ph):.6g} deg, both traced complete, are disjoint ({d:.3g} apart)")
+        traced.append((ph, ws))
+    return None
 
 
 def _remap(model, p: BoundaryPoint, names, phi, active=None):
@@ -628,7 +690,7 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
         wc = WorstCase(oracle, phi_range[0], phi_range[1], samples=max(96, 8 * k))
     scale = np.array([model.length_scale if u == "length" else 1.0 for u in model.constraint_units])
     tol = 1e-8                  # scaled margin (length / L): far below the area tolerance
-    n_moved = n_failed = n_corner = 0
+    n_moved = n_failed = n_corner = n_dropped = 0
     bad_segments = 0
     for lp in ws.loops:
         if len(lp.points) < 3:
@@ -644,6 +706,13 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
         # The superset's true corners, moved along their normals, slide along one of the two
         # arcs that meet there: the segment on the other side then cuts the corner.
         corner = np.array([p.bifurcation for p in src])
+        if lp.closed and (~failed).sum() >= 3:
+            # A superset point beside a sharp corner, whose normal misses the set: dropped; the
+            # chord that replaces it cuts the corner and gets a corner point below.
+            xy, m, ph, fresh, corner = xy[~failed], m[~failed], ph[~failed], fresh[~failed], corner[~failed]
+            src = [p for p, f in zip(src, failed) if not f]
+            n_dropped += int(failed.sum())
+            failed = failed[~failed]
         for _ in range(CORNER_ROUNDS if lp.closed else 0):
             bad = set(_check_segments(wc, xy, 0.01 * tracer.l))
             bad |= {i for i in range(len(xy)) if _cuts_corner(xy, i)}
@@ -665,8 +734,10 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
             corner = new
             xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new, toward=toward)
             m, ph = np.where(new, m2, m), np.where(new, ph2, ph)
-            failed |= failed2
-            n_corner += int(new.sum())
+            ok = ~failed2                      # a corner point that finds no boundary is not kept
+            xy, m, ph, failed, fresh, corner = xy[ok], m[ok], ph[ok], failed[ok], fresh[ok], corner[ok]
+            src = [p for p, k in zip(src, ok) if k]
+            n_corner += int((new & ok).sum())
         n_moved += int(moved.sum())
         n_failed += int(failed.sum())
         pts = []
@@ -689,6 +760,7 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
     ws.complete = not ws.missing and all(lp.closed for lp in ws.loops)
     ws.stats["refined_points"] = n_moved
     ws.stats["corner_points"] = n_corner
+    ws.stats["dropped_points"] = n_dropped
     ws.stats["refine_failed"] = n_failed
 
 
