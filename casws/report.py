@@ -15,7 +15,8 @@ LFOPC against the grid of the same class: constant orientation at PHI*, the
 orientation whose constant-orientation workspace is largest (the grid's
 area at 5 degree steps within the orientation limits, 60 x 60), and the
 inclusive and total workspaces of PHI* +- 10 degrees (clipped to the
-limits), and the dextrous workspace.  An empty class is listed as empty,
+limits), and the dextrous workspace (the class grids at half the nodes per
+axis of the maximal one, :func:`class_grid_n`).  An empty class is listed as empty,
 with the reason when its emptiness is proven.
 
 Models are independent and run in parallel on ``--workers`` local processes
@@ -36,7 +37,7 @@ import numpy as np
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
 from .result import dist_to_polyline
 
-__all__ = ["directed_hausdorff", "model_rows", "main"]
+__all__ = ["directed_hausdorff", "model_rows", "class_choice", "class_grid_n", "class_rows", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = (("chord", "lfopc"), ("chord", "ipopt"), ("ray", "lfopc"), ("ray", "ipopt"))
@@ -104,10 +105,24 @@ def class_choice(model):
     return best, (max(lo, best - HALF_RANGE), min(hi, best + HALF_RANGE))
 
 
+#: Bisections per boundary crossing of the class grids: 2**-20 of a cell, far below the area tolerance.
+CLASS_BISECTIONS = 20
+
+
+def class_grid_n(grid_n: int) -> int:
+    """Nodes per axis of the class grids: half the maximal workspace's, at least 100.
+
+    Their membership tests are the costly ones (every root of every constraint over the range),
+    and with refined crossings n = 150 is within 6e-5 of n = 600 in area on haug_standard's
+    inclusive class, at a quarter of the time of n = 300 (scripts/bench_classes.py).
+    """
+    return max(100, int(grid_n) // 2)
+
+
 def class_rows(path, grid_n: int = 300, fig_dir=None):
     """The constant, inclusive, total and dextrous classes of one model, traced by the chord method
-    with LFOPC against the grid of each class; [] for a model without orientation (every class
-    is its maximal workspace)."""
+    with LFOPC against the grid of each class (:func:`class_grid_n` nodes per axis); [] for a model
+    without orientation (every class is its maximal workspace)."""
     from .grid import grid_workspace
     from .model import load_model
     from .tracing import trace_workspace
@@ -118,7 +133,8 @@ def class_rows(path, grid_n: int = 300, fig_dir=None):
     rows = []
     for kind, kw in (("constant", {"phi": phi}), ("inclusive", {"phi_range": rng}), ("total", {"phi_range": rng}),
                      ("dextrous", {})):
-        ref = grid_workspace(model, n=grid_n, bbox="tight", workspace=kind, **kw)
+        ref = grid_workspace(model, n=class_grid_n(grid_n), bbox="tight", bisections=CLASS_BISECTIONS,
+                             workspace=kind, **kw)
         t = time.perf_counter()
         ws = trace_workspace(model, method="chord", solver="lfopc", workspace=kind, **kw)
         row = _compare(model, ws, ref, time.perf_counter() - t)

@@ -306,9 +306,17 @@ class Tracer:
             k += B
         return out
 
+    def _phi_span(self):
+        """(lo, hi) of the sampled orientations: the orientation limits (2.3) within [-pi, pi]."""
+        lim = self.m.orientation
+        return (-math.pi, math.pi) if lim is None else (max(-math.pi, lim[0]), min(math.pi, lim[1]))
+
     def phis(self):
+        # Within the orientation limits: outside them every sample is infeasible, and a narrow
+        # range (an inclusive class of 20 degrees) would get a sixth of the samples.
+        lo, hi = self._phi_span()
         k = self.opts.phi_samples
-        return -math.pi + (np.arange(k) + 0.5) * (2 * math.pi / k)
+        return lo + (np.arange(k) + 0.5) * ((hi - lo) / k)
 
     def best_phi(self, pts):
         """For each point, the sampled orientation with the largest min margin."""
@@ -342,7 +350,7 @@ class Tracer:
         if mm[k] >= 0:
             return True, float(ph[k])
         K = self.opts.phi_samples
-        step = 2 * math.pi / K
+        step = (self._phi_span()[1] - self._phi_span()[0]) / K
         reg = mm[:K]
         peaks = np.flatnonzero((reg >= np.roll(reg, 1)) & (reg >= np.roll(reg, -1)))
         cen = np.unique(np.append(peaks[np.argsort(reg[peaks])[::-1][:3]], k))
@@ -1313,7 +1321,8 @@ class Tracer:
         if not self.m.has_w:
             return 0.0
         lip = 1.0 + max(math.hypot(*leg.platform_xy) / max(leg.min, 1e-3 * self.L) for leg in self.m.legs)
-        return lip * math.pi / self.opts.phi_samples
+        lo, hi = self._phi_span()
+        return lip * 0.5 * (hi - lo) / self.opts.phi_samples
 
     def _bad_segments(self, xy, phis, lmin, idx=None):
         """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.

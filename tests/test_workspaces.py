@@ -279,3 +279,96 @@ def test_report_class_rows(tmp_path):
     md = "\n".join(report._class_lines(rows))
     assert "| total, phi in [-10, 10] deg |" in md and "empty: leg l1" in md
     assert report.class_rows(MODELS / "two_leg_L3.yaml") == []
+
+
+# ------------------------------------------------------------------ regressions
+def test_merlet_m3_c_total_two_lobes_complete(traced_class, grid_class):
+    """merlet_M3_C, total class of [-55, -35] deg (the report's range): two lobes, as in the grid.
+    The superset's corners between neighbouring copies of l1.min lay about 0.2 outside the
+    worst-case boundary, 0.05 from a chord point: moved along their normals the two crossed and
+    folded the loop (16 segments failed the check).  Complete now, area within 0.5% of the grid."""
+    rng = (D(-55), D(-35))
+    ws = traced_class("merlet_M3_C", "total", phi_range=rng)
+    ref = grid_class("merlet_M3_C", "total", phi_range=rng, n=150)
+    assert ws.complete, ws.missing
+    assert ws.n_components == ref.n_components == 2 and ws.n_voids == ref.n_voids == 0
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
+    m = load_model(MODELS / "merlet_M3_C.yaml")
+    xy = np.vstack([lp.xy for lp in ws.loops])
+    assert class_membership(m, xy[:, 0], xy[:, 1], "total", phi_range=rng, tol=1e-6 * ws.diameter).all()
+
+
+def test_true_points_keep_only_true_corners():
+    """A corner between neighbouring copies of one constraint (l1@2.min, l1@3.min) is dropped; one
+    between the ends of the range (l1@0.max, l1@5.max) or between two constraints is kept."""
+    from casws.result import BoundaryPoint
+    from casws.workspaces import _true_points
+    m = load_model(MODELS / "merlet_M3_C.yaml")
+    d, names = frozen_model(m, np.linspace(D(-55), D(-35), 6))
+
+    def pt(x, active, bif):
+        return BoundaryPoint(x=x, y=0.0, phi=None, legs=[], active=active, bifurcation=bif)
+    pts = [pt(0, ["l1@2.min"], False), pt(1, ["l1@2.min", "l1@3.min"], True), pt(2, ["l1@0.max", "l1@5.max"], True),
+           pt(3, ["l1@4.min", "l2@4.max"], True), pt(4, ["l3@1.max"], False)]
+    assert [p.x for p in _true_points(pts, names, d, 6, False)] == [0, 2, 3, 4]
+    # on the circle (dextrous) copies 0 and K-1 are neighbours too
+    assert [p.x for p in _true_points(pts, names, d, 6, True)] == [0, 3, 4]
+
+
+def test_tight_grid_box_reaches_a_thin_wedge(traced_class, grid_class):
+    """haug_l1max-dn_l2max-up at phi = 0: the workspace ends in a thin wedge at the corner (0, sqrt 2)
+    (l1.min meets l3.max), thinner than a coarse cell of the tight box; the box used to stop at
+    x = 0.039 and the grid lost 0.6% of the area.  The box now widens while members touch its edge."""
+    ref = grid_class("haug_l1max-dn_l2max-up", "constant", phi=0.0, n=150)
+    assert ref.bbox[0] < 0.0
+    ws = traced_class("haug_l1max-dn_l2max-up", "constant", phi=0.0)
+    assert ws.complete and ws.area == pytest.approx(ref.area, rel=1e-3)
+    corner = min((p for lp in ws.loops for p in lp.points), key=lambda p: p.x)
+    assert (corner.x, corner.y) == pytest.approx((0.0, math.sqrt(2.0)), abs=1e-6)
+
+
+def test_total_proven_empty_by_disjoint_constants(traced_class, grid_class):
+    """haug_l1max-dn, total class of [-10, 10] deg: empty (the grid finds no member).  It used to be
+    an incomplete result (no feasible sample does not prove it); the constant-orientation workspaces
+    at the two ends, both traced complete, are disjoint, so it is proven empty and complete."""
+    rng = (D(-10), D(10))
+    ws = traced_class("haug_l1max-dn", "total", phi_range=rng)
+    assert ws.complete and ws.loops == [] and ws.area == 0.0
+    assert "disjoint" in ws.stats["empty"]
+    assert grid_class("haug_l1max-dn", "total", phi_range=rng, n=150).area == 0.0
+    m = load_model(MODELS / "haug_l1max-dn.yaml")
+    a, b = traced_class("haug_l1max-dn", "constant", phi=rng[0]), traced_class("haug_l1max-dn", "constant", phi=rng[1])
+    for p, q in ((a, b), (b, a)):         # and the exact test agrees: no boundary point of one lies in the other
+        xy = np.vstack([lp.xy for lp in p.loops])
+        assert not class_membership(m, xy[:, 0], xy[:, 1], "constant", phi=q.orientation["phi"]).any()
+
+
+def test_small_total_found_by_the_finer_sample_search(traced_class, grid_class):
+    """haug_l1min-dn_l2min-up, total class of [-10, 10] deg: a sliver 0.13 long and 0.015 wide (area
+    0.00245), missed by the 48 x 48 sample search (the trace was incomplete) and split in two by the
+    grid on its coarse box.  The frozen model is searched again at 160 x 160, and the grid shrinks
+    its box to the members: one component each, areas within 0.5%."""
+    rng = (D(-10), D(10))
+    ws = traced_class("haug_l1min-dn_l2min-up", "total", phi_range=rng)
+    ref = grid_class("haug_l1min-dn_l2min-up", "total", phi_range=rng, n=150)
+    assert ws.complete, ws.missing
+    assert ws.n_components == ref.n_components == 1
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL) and 0.002 < ws.area < 0.003
+
+
+def test_samples_within_the_orientation_limits():
+    """The tracer samples orientations within the model's limits (2.3): with an inclusive range of
+    20 degrees, all ``phi_samples`` of them.  At (10.57, -3.524) merlet_M2_centroid reaches only
+    phi in [-31.3, -30] deg of [-50, -30] deg; sampled over the whole circle (3 degree steps) the
+    point looked infeasible, and the tracer took it for a void it could not trace."""
+    from casws.tracing import TraceOptions, Tracer
+    from casws.workspaces import inclusive_model
+    m = load_model(MODELS / "merlet_M2_centroid.yaml")
+    rng = (D(-50), D(-30))
+    tr = Tracer(inclusive_model(m, rng), "chord", "lfopc", TraceOptions())
+    ph = tr.phis()
+    assert len(ph) == tr.opts.phi_samples and rng[0] < ph.min() and ph.max() < rng[1]
+    u = np.array([[10.57, -3.524]])
+    assert class_membership(m, u[:, 0], u[:, 1], "inclusive", phi_range=rng).all()
+    best, phi = tr.best_phi(u)
+    assert best[0] >= 0 and D(-31.3) <= phi[0] <= rng[1]
