@@ -549,25 +549,40 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
     return ws
 
 
+def _segments(ws):
+    """The boundary segments of a workspace as (start, end) arrays."""
+    a = np.vstack([lp.xy for lp in ws.loops])
+    b = np.vstack([np.roll(lp.xy, -1, axis=0) for lp in ws.loops])
+    return a, b
+
+
 def _separation(a: Workspace, b: Workspace):
     """The distance between the regions of two traced workspaces when they are disjoint
-    and farther apart than the longest chord of either, else None.
+    with room to spare, else None.
 
-    No vertex of one lies in the other (winding numbers of the loops: outer +1, void -1),
-    and every vertex is farther from the other's boundary than the longest segment of
-    either: a segment that crossed the other boundary would have an end within its own
-    length of the crossing, and a chord's bulge is far below its length.
+    No vertex of one lies in the other (winding numbers of the loops: outer +1, void -1), no
+    boundary segments cross, and the boundaries are farther apart than half the longest
+    segment of either: each trace passed the segment check, by which a point a quarter of a
+    segment outside its middle is unreachable, so neither region reaches farther than that
+    beyond its polygon.
     """
-    out = []
-    for p, q in ((a, b), (b, a)):
-        pts = np.vstack([lp.xy for lp in p.loops])
-        if (sum(winding(lp.xy, pts) for lp in q.loops) > 0).any():
+    (p0, p1), (q0, q1) = _segments(a), _segments(b)
+    for pts, ws in ((p0, b), (q0, a)):
+        if (sum(winding(lp.xy, pts) for lp in ws.loops) > 0).any():
             return None
-        out.append(min(dist_to_polyline(pts, lp.xy, lp.closed).min() for lp in q.loops))
-    seg = max(float(np.hypot(*np.diff(np.vstack([lp.xy, lp.xy[:1]]), axis=0).T).max())
-              for ws in (a, b) for lp in ws.loops)
-    d = min(out)
-    return d if d > seg else None
+    r, s = p1 - p0, q1 - q0
+    w = q0[None, :, :] - p0[:, None, :]
+    den = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[..., 0] * s[None, :, 1] - w[..., 1] * s[None, :, 0]) / den
+        u = (w[..., 0] * r[:, None, 1] - w[..., 1] * r[:, None, 0]) / den
+    if np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
+        return None
+    # without crossings the closest points of two polylines include a vertex of one of them
+    d = min(min(dist_to_polyline(pts, lp.xy, lp.closed).min() for lp in ws.loops)
+            for pts, ws in ((p0, b), (q0, a)))
+    seg = max(np.hypot(*r.T).max(), np.hypot(*s.T).max())
+    return float(d) if d > 0.5 * seg else None
 
 
 def _disjoint_constants(model, phis, method, solver, options):
