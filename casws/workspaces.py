@@ -688,12 +688,16 @@ def _cuts_corner(xy, i, gap=0.02):
 def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace, phi_range):
     """Step 2 of the module docstring on every loop of ``ws`` (in place).
 
-    A point is added on the worst-case boundary in the middle of every chord
-    longer than l / 2.  A segment that fails the segment check (typically a
-    chord cutting a corner, where the superset's boundary is a chain of arcs
-    of several copies, each shorter than l) gets a new point where the
-    tangents at its ends meet, moved onto the worst-case boundary; up to
-    :data:`CORNER_ROUNDS` times.  The tracer's own segment check of the
+    The superset's corners between neighbouring copies of one constraint are
+    dropped first (:func:`_true_points`), and a point is added in the middle
+    of every chord longer than l / 2; all are moved onto the worst-case
+    boundary, and a superset point whose normal misses it is dropped.  A
+    segment that fails the segment check, or whose end tangents meet off it
+    (:func:`_cuts_corner`; typically a chord cutting a corner, where the
+    superset's boundary is a chain of arcs of several copies, each shorter
+    than l), gets a new point where the tangents meet, moved towards the
+    chord's middle onto the worst-case boundary; up to :data:`CORNER_ROUNDS`
+    times.  The tracer's own segment check of the
     superset is replaced by the final check against the worst case.
     """
     from .tracing import Tracer
@@ -718,18 +722,18 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
         xy0 = np.array([[p.x, p.y] for p in src])
         xy, m, ph, moved, failed = _refine(wc, xy0, tracer.l, tol)
         fresh = moved | np.array([not p.legs for p in src])
-        # The superset's true corners, moved along their normals, slide along one of the two
-        # arcs that meet there: the segment on the other side then cuts the corner.
-        corner = np.array([p.bifurcation for p in src])
         if lp.closed and (~failed).sum() >= 3:
             # A superset point beside a sharp corner, whose normal misses the set: dropped; the
             # chord that replaces it cuts the corner and gets a corner point below.
-            xy, m, ph, fresh, corner = xy[~failed], m[~failed], ph[~failed], fresh[~failed], corner[~failed]
+            xy, m, ph, fresh = xy[~failed], m[~failed], ph[~failed], fresh[~failed]
             src = [p for p, f in zip(src, failed) if not f]
             n_dropped += int(failed.sum())
             failed = failed[~failed]
         for _ in range(CORNER_ROUNDS if lp.closed else 0):
             bad = set(_check_segments(wc, xy, 0.01 * tracer.l))
+            # A superset corner moved along its normal slides along one of the two arcs that
+            # meet there, and the chord on the other side cuts the corner: a sliver too thin
+            # for the segment check, but the tangents at the chord's ends meet well off it.
             bad |= {i for i in range(len(xy)) if _cuts_corner(xy, i)}
             if not bad:
                 break
@@ -746,11 +750,10 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
             src = [src[i] if i is not None else None for i, _ in order]
             m, ph, failed = _spread(m, keep, new), _spread(ph, keep, new), _spread(failed, keep, new, False)
             fresh = _spread(fresh, keep, new, True)
-            corner = new
             xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new, toward=toward)
             m, ph = np.where(new, m2, m), np.where(new, ph2, ph)
             ok = ~failed2                      # a corner point that finds no boundary is not kept
-            xy, m, ph, failed, fresh, corner = xy[ok], m[ok], ph[ok], failed[ok], fresh[ok], corner[ok]
+            xy, m, ph, failed, fresh = xy[ok], m[ok], ph[ok], failed[ok], fresh[ok]
             src = [p for p, k in zip(src, ok) if k]
             n_corner += int((new & ok).sum())
         n_moved += int(moved.sum())
