@@ -317,7 +317,7 @@ class WorstCase:
         x1, x2 = b - g * (b - a), a + g * (b - a)
         f = self._at(np.vstack([Us, Us]), np.concatenate([x1, x2]))
         f1, f2 = f[:len(sel)], f[len(sel):]
-        for _ in range(30):                       # bracket shrinks to 0.618^30 ~ 5e-7 of 2h
+        for _ in range(22):                       # bracket to 0.618^22 ~ 2.5e-5 of 2h: the margin within ~1e-11
             left = f1 < f2
             b = np.where(left, x2, b)
             a = np.where(left, a, x1)
@@ -353,7 +353,8 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
     moves inward, one with a positive margin (a point inserted in the middle
     of a chord) outward.  Returns (refined xy, worst margin, worst phi, moved
     mask, failed mask).  The root is bracketed by doubling from ``step / 64``
-    up to ``4 step``, then located by 32 bisections (``4 step / 2**32``).
+    up to ``4 step``, then located by the Illinois method to a worst margin of ``tol``
+    on the inside end (or a bracket of ``4 step / 2**32``).
     ``only``: a mask of the points to treat (default all).  ``toward``: per point, a point
     on the other side of the worst-case boundary to search towards instead of the normal
     (rows of NaN: none); a corner point outside a sharp corner can lie beside the set, where
@@ -370,8 +371,9 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
     sign = np.where(m[bad] < 0, 1.0, -1.0)
     nrm = _inward_normals(xy)[bad] * sign[:, None]
     p0 = xy[bad]
-    lo = np.zeros(len(bad))                   # sign * worst margin < 0 at lo
-    hi = np.full(len(bad), np.nan)            # >= 0 at hi
+    lo = np.zeros(len(bad))                   # g = sign * worst margin < 0 at lo
+    hi = np.full(len(bad), np.nan)            # g >= 0 at hi
+    gl, gh = sign * m[bad], np.full(len(bad), np.nan)
     if toward is not None:
         tw = np.asarray(toward, float)[bad]
         dv = tw - p0
@@ -379,32 +381,46 @@ def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
         use = np.flatnonzero(np.isfinite(ln) & (ln > 0))
         if len(use):
             mt, _ = wc.worst(tw[use], sign_only=True)
-            use = use[mt * sign[use] >= 0]
+            use, mt = use[mt * sign[use] >= 0], mt[mt * sign[use] >= 0]
             nrm[use] = dv[use] / ln[use, None]
-            hi[use] = ln[use]
+            hi[use], gh[use] = ln[use], mt * sign[use]
     for flip in (1.0, -1.0):             # the other way too: a normal is reversed where the loop folds
         t = step / 64
         open0 = np.isnan(hi)
         nrm[open0] *= flip
-        lo[open0] = 0.0
+        lo[open0], gl[open0] = 0.0, sign[open0] * m[bad[open0]]
         while t <= 4 * step and np.isnan(hi).any():
             open_ = np.isnan(hi)
             mt, _ = wc.worst(p0[open_] + t * nrm[open_], sign_only=True)
             idx = np.flatnonzero(open_)
-            ok = mt * sign[open_] >= 0
-            hi[idx[ok]] = t
-            lo[idx[~ok]] = t
+            g = mt * sign[open_]
+            ok = g >= 0
+            hi[idx[ok]], gh[idx[ok]] = t, g[ok]
+            lo[idx[~ok]], gl[idx[~ok]] = t, g[~ok]
             t *= 2
     found = ~np.isnan(hi)
-    for _ in range(32):                  # to 4 step / 2**32
-        if not found.any():
+    # Illinois (regula falsi that halves the value kept twice at one end) on g: the worst
+    # margin is smooth along the normal near the boundary, so a few steps replace the 32
+    # bisections; values on the inside (g >= 0 for sign > 0) are exact (WorstCase.worst).
+    vl, vh = gl.copy(), gh.copy()             # the true values at lo and hi
+    last = np.zeros(len(bad))
+    width = 4 * step / 2 ** 32
+    for _ in range(60):
+        inside_v = np.where(sign > 0, vh, -vl)
+        live = np.flatnonzero(found & (inside_v > tol) & (hi - lo > width))
+        if len(live) == 0:
             break
-        mid = 0.5 * (lo[found] + hi[found])
-        mt, _ = wc.worst(p0[found] + mid[:, None] * nrm[found], sign_only=True)
-        up = mt * sign[found] >= 0
-        idx = np.flatnonzero(found)
-        hi[idx[up]] = mid[up]
-        lo[idx[~up]] = mid[~up]
+        a, b, fa, fb = lo[live], hi[live], gl[live], gh[live]
+        t = b - fb * (b - a) / (fb - fa)
+        t = np.clip(np.where(np.isfinite(t), t, 0.5 * (a + b)), a + 1e-3 * (b - a), b - 1e-3 * (b - a))
+        mt, _ = wc.worst(p0[live] + t[:, None] * nrm[live], sign_only=True)
+        g = mt * sign[live]
+        up = g >= 0
+        i_up, i_dn = live[up], live[~up]
+        gl[i_up] = np.where(last[i_up] > 0, 0.5 * gl[i_up], gl[i_up])
+        gh[i_dn] = np.where(last[i_dn] < 0, 0.5 * gh[i_dn], gh[i_dn])
+        hi[i_up], gh[i_up], vh[i_up], last[i_up] = t[up], g[up], g[up], 1.0
+        lo[i_dn], gl[i_dn], vl[i_dn], last[i_dn] = t[~up], g[~up], g[~up], -1.0
     out = xy.copy()
     # The end of the bracket that satisfies the worst case: inside for certain.
     end = np.where(sign[found] > 0, hi[found], lo[found])
