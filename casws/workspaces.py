@@ -572,15 +572,23 @@ def _segments(ws):
     return a, b
 
 
+def _point_segment(p, a, b):
+    """Distances (n, m) from points p (n, 2) to segments a -> b (m, 2 each)."""
+    d = b - a
+    t = ((p[:, None, :] - a[None]) * d[None]).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-300)[None]
+    c = a[None] + np.clip(t, 0.0, 1.0)[..., None] * d[None]
+    return np.hypot(*(p[:, None, :] - c).transpose(2, 0, 1))
+
+
 def _separation(a: Workspace, b: Workspace):
     """The distance between the regions of two traced workspaces when they are disjoint
     with room to spare, else None.
 
     No vertex of one lies in the other (winding numbers of the loops: outer +1, void -1), no
-    boundary segments cross, and the boundaries are farther apart than half the longest
-    segment of either: each trace passed the segment check, by which a point a quarter of a
-    segment outside its middle is unreachable, so neither region reaches farther than that
-    beyond its polygon.
+    boundary segments cross, and every segment of one is farther from every segment of the
+    other than a quarter of the sum of their lengths: each trace passed the segment check, by
+    which a point a quarter of a segment outside its middle is unreachable, so neither region
+    reaches farther than that beyond its polygon.
     """
     (p0, p1), (q0, q1) = _segments(a), _segments(b)
     for pts, ws in ((p0, b), (q0, a)):
@@ -594,11 +602,11 @@ def _separation(a: Workspace, b: Workspace):
         u = (w[..., 0] * r[:, None, 1] - w[..., 1] * r[:, None, 0]) / den
     if np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
         return None
-    # without crossings the closest points of two polylines include a vertex of one of them
-    d = min(min(dist_to_polyline(pts, lp.xy, lp.closed).min() for lp in ws.loops)
-            for pts, ws in ((p0, b), (q0, a)))
-    seg = max(np.hypot(*r.T).max(), np.hypot(*s.T).max())
-    return float(d) if d > 0.5 * seg else None
+    # without a crossing, two segments are closest at an end of one of them
+    d = np.minimum.reduce([_point_segment(p0, q0, q1), _point_segment(p1, q0, q1),
+                           _point_segment(q0, p0, p1).T, _point_segment(q1, p0, p1).T])
+    room = 0.25 * (np.hypot(*r.T)[:, None] + np.hypot(*s.T)[None, :])
+    return float(d.min()) if np.all(d > room) else None
 
 
 def _disjoint_constants(model, phis, method, solver, options):
