@@ -218,6 +218,9 @@ class Tracer:
                                  if math.hypot(*leg.platform_xy) <= 1e-12 * max(1.0, self.L)
                                  for s in ("min", "max")} if model.has_w else set()
         self._mm_cache = {}
+        # (active_a, active_b) -> True where a change of active set needs no corner: a derived
+        # model (casws.workspaces) sets it for copies of one constraint at neighbouring phi.
+        self.smooth_change = None
         self._bxy = np.array([leg.base_xy for leg in model.legs], float)
         pn = np.array([math.hypot(*leg.platform_xy) for leg in model.legs])
         slack = 1e-9 * max(1.0, self.L)
@@ -1077,7 +1080,8 @@ class Tracer:
         for i in range(1, n + 1):
             a, b = pts[i - 1], pts[i % n]
             prev, nxt = pts[i - 2].u, pts[(i + 1) % n].u
-            if a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active):
+            if (a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active)
+                    or (self.smooth_change is not None and self.smooth_change(a.active, b.active))):
                 if i < n:
                     out.append(b)
                 continue

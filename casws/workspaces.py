@@ -199,7 +199,8 @@ def frozen_model(model: Manipulator, phis):
     A model without an orientation coordinate whose legs are copies of the
     model's legs with the platform turned by phi_k (joint ``A@k`` at
     R(phi_k) A, leg ``l1@k``; no suffix for a single orientation), each with
-    its joint limits, xi measured from N_U (3.9) at phi_k.  A working point
+    its joint limits, xi measured from N_U (3.9) at phi_k; a leg attached at
+    the working point without a platform joint limit once (``l3@0``).  A working point
     satisfies its constraints exactly when it satisfies the model's at every
     phi_k; the orientation limits (2.3) are not part of it.
 
@@ -212,19 +213,29 @@ def frozen_model(model: Manipulator, phis):
     one = len(phis) == 1
     suffix = (lambda k: "") if one else (lambda k: f"@{k}")
     platform, legs, limits, normals, names = {}, [], [], [], {}
-    n = len(model.legs)
+    # A leg whose platform joint is the working point and that has no platform joint limit
+    # does not depend on phi (its zeta neither): one copy, not K identical ones (with K = 72
+    # for dextrous, every pair of them was a bifurcation candidate of the tracer).
+    at_p = {i for i, leg in enumerate(model.legs) if math.hypot(*leg.platform_xy) == 0.0
+            and not any(jl.leg_index == i and jl.at == "platform" for jl in model.joint_limits)}
+    index = {}
     for k, ph in enumerate(phis):
         for j, xy in model.platform.items():
             platform[j + suffix(k)] = _turn(xy, ph)
-        for leg in model.legs:
+        for i, leg in enumerate(model.legs):
+            if i in at_p and k > 0:
+                continue
             name = leg.name + suffix(k)
+            index[i, k] = len(legs)
             legs.append(Leg(name, leg.base, leg.platform + suffix(k), leg.min, leg.max, leg.base_xy,
                             platform[leg.platform + suffix(k)]))
             normals.append(ph)
             for side in ("min", "max"):
                 names[f"{name}.{side}"] = f"{leg.name}.{side}"
         for jl in model.joint_limits:
-            new = JointLimit(jl.leg + suffix(k), jl.leg_index + k * n, jl.at, jl.min, jl.max)
+            if jl.leg_index in at_p and k > 0:
+                continue
+            new = JointLimit(jl.leg + suffix(k), index[jl.leg_index, k], jl.at, jl.min, jl.max)
             limits.append(new)
             for side in ("min", "max"):
                 names[f"{new.angle}.{side}"] = f"{jl.angle}.{side}"
@@ -532,7 +543,13 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
                 return _empty(model, workspace, method, solver, orient, reason, True, t0)
             phis = list(-_PI + 2 * _PI * np.arange(DEXTROUS_SAMPLES) / DEXTROUS_SAMPLES)
         derived, names = frozen_model(model, phis)
-    tracer = Tracer(derived, method, solver, opts)
+    def make_tracer(o):
+        tr = Tracer(derived, method, solver, o)
+        if names is not None and len(phis) > 1:
+            k, periodic = len(phis), workspace == "dextrous"
+            tr.smooth_change = lambda a, b: _neighbour_copies(set(a) | set(b), names, derived, k, periodic)
+        return tr
+    tracer = make_tracer(opts)
     try:
         try:
             ws = tracer.run()
@@ -542,7 +559,7 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
             # Without an orientation each sample is one evaluation of the margins, not
             # ``phi_samples`` of them: a finer sample search is cheap, and finds the small
             # total workspaces of the Haug variations (0.002 of area, 0.015 wide).
-            tracer = Tracer(derived, method, solver, replace(opts, samples=FROZEN_SAMPLES))
+            tracer = make_tracer(replace(opts, samples=FROZEN_SAMPLES))
             ws = tracer.run()
     except TraceError as exc:
         proof = _disjoint_constants(model, phis, method, solver, options) if workspace == "total" else None
@@ -649,22 +666,29 @@ def _copy_of(derived, name):
     return int(head.split("@")[1]) if "@" in head else 0
 
 
+def _neighbour_copies(active, names, derived, k, periodic):
+    """Whether the constraints ``active`` of a :func:`frozen_model` of ``k`` orientations are
+    copies of one constraint of the model at two neighbouring orientations.
+
+    Where the active copy changes from phi_k to phi_k+1 the superset has a corner, but the
+    worst-case boundary is smooth there (the envelope of the copies) and lies about one
+    sample's dip, O(h^2), farther in.  Such a corner needs no bifurcation point: moved there
+    along their own normals, it and the chord point next to it could cross and fold the loop
+    (merlet_M3_C), and on the dextrous class of 72 copies locating them all took minutes
+    (merlet_M4_C).  A corner between copies farther apart (the worst phi jumps, as between
+    the ends of the range) is a true corner.
+    """
+    if len({names.get(a, a) for a in active}) != 1:
+        return False
+    ks = sorted({_copy_of(derived, a) for a in active})
+    return len(ks) == 2 and (ks[1] - ks[0] == 1 or (periodic and ks[1] - ks[0] == k - 1))
+
+
 def _true_points(points, names, derived, k, periodic):
     """The points of a superset loop without its corners between neighbouring copies of one
-    constraint.
-
-    Where the active copy of a constraint changes from phi_k to phi_k+1, the superset has a
-    corner, but the worst-case boundary is smooth there (the envelope of the copies) and lies
-    about one sample's dip, O(h^2), farther in.  Moved there along their own normals, such a
-    corner and the chord point next to it can cross and fold the loop.  A corner between copies
-    farther apart (the worst phi jumps, as between the ends of the range) is a true corner.
-    """
-    def spurious(p):
-        if p.pi_point or not p.bifurcation or len({names.get(a, a) for a in p.active}) > 1:
-            return False
-        ks = sorted({_copy_of(derived, a) for a in p.active})
-        return len(ks) == 2 and (ks[1] - ks[0] == 1 or (periodic and ks[1] - ks[0] == k - 1))
-    keep = [p for p in points if not spurious(p)]
+    constraint (:func:`_neighbour_copies`)."""
+    keep = [p for p in points if p.pi_point or not p.bifurcation
+            or not _neighbour_copies(p.active, names, derived, k, periodic)]
     return keep if len(keep) >= 3 else list(points)
 
 
