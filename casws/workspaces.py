@@ -706,8 +706,9 @@ def _densify(points, step):
 
 def _corner(xy, i):
     """Where the tangents at the ends of segment i meet (the lines through points i-1, i
-    and i+2, i+1), or its midpoint when they do not meet ahead of both ends within one
-    segment length: the new point of a segment that cuts a corner."""
+    and i+2, i+1), or its midpoint when they do not meet ahead of both ends within the
+    longest of the three segments (the tip of a thin wedge lies several lengths of a short
+    segment ahead): the new point of a segment that cuts a corner."""
     n = len(xy)
     a0, a1, b1, b0 = xy[(i - 1) % n], xy[i], xy[(i + 1) % n], xy[(i + 2) % n]
     mid = 0.5 * (a1 + b1)
@@ -718,7 +719,8 @@ def _corner(xy, i):
         t = (r[0] * db[1] - r[1] * db[0]) / den
         u = (r[0] * da[1] - r[1] * da[0]) / den
         c = a1 + t * da
-        if t > 0 and u > 0 and np.hypot(*(c - mid)) <= np.hypot(*(b1 - a1)):
+        reach = max(np.hypot(*(b1 - a1)), np.hypot(*da), np.hypot(*db))
+        if t > 0 and u > 0 and np.hypot(*(c - mid)) <= reach:
             return c
     return mid
 
