@@ -372,3 +372,33 @@ def test_samples_within_the_orientation_limits():
     assert class_membership(m, u[:, 0], u[:, 1], "inclusive", phi_range=rng).all()
     best, phi = tr.best_phi(u)
     assert best[0] >= 0 and D(-31.3) <= phi[0] <= rng[1]
+
+
+def test_frozen_model_one_copy_of_a_leg_at_the_working_point():
+    """merlet_M4_C's leg l3 attaches at the working point C: its length does not depend on phi, so the
+    frozen model of 72 orientations has one copy of it, not 72 identical ones (every pair of those
+    was a bifurcation candidate of the tracer: the dextrous class took 113 s).  The margins are
+    still the model's at every orientation."""
+    m = load_model(MODELS / "merlet_M4_C.yaml")
+    phis = list(-math.pi + 2 * math.pi * np.arange(72) / 72)
+    d, names = frozen_model(m, phis)
+    assert [leg.name for leg in d.legs].count("l3@0") == 1 and len(d.legs) == 2 * 72 + 1
+    for x, y in [(0.5, 3.0), (-4.0, 4.5)]:
+        md = d.margins_at(x, y)
+        for k in (0, 17, 71):
+            mo = m.margins_at(x, y, phis[k])
+            for side in ("min", "max"):
+                assert md[f"l1@{k}.{side}"] == pytest.approx(mo[f"l1.{side}"], abs=1e-12)
+                assert md[f"l3@0.{side}"] == pytest.approx(mo[f"l3.{side}"], abs=1e-12)
+
+
+def test_merlet_m4_centroid_total_wedge_tip(traced_class, grid_class):
+    """merlet_M4_centroid, total class of [-180, -170] deg: l3.min and l1.min meet in a thin wedge near
+    (0.48, 0.78) whose tip lies several short segments ahead; the corner point used to fall back to
+    the chord's middle and one segment failed the check.  Complete, area within 0.5% of the grid."""
+    rng = (D(-180), D(-170))
+    ws = traced_class("merlet_M4_centroid", "total", phi_range=rng)
+    ref = grid_class("merlet_M4_centroid", "total", phi_range=rng, n=150)
+    assert ws.complete, ws.missing
+    assert ws.n_components == ref.n_components == 1
+    assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
