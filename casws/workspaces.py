@@ -725,6 +725,27 @@ def _corner(xy, i):
     return mid
 
 
+def _folds(xy0, xy, drop):
+    """``drop`` (a mask of points) grown until no segment between kept points runs against
+    the superset segment between the same points: of the two ends of a reversed segment,
+    the one that moved farther is dropped.  Points moved onto the worst-case boundary along
+    their own normals can cross where the superset lies far outside it (a dip of 0.2 next
+    to a chord point 0.05 away on merlet_M3_C and merlet_M1_C)."""
+    drop = np.array(drop, bool)
+    moved = np.hypot(*(xy - xy0).T)
+    for _ in range(len(xy)):
+        idx = np.flatnonzero(~drop)
+        if len(idx) < 4:
+            break
+        a, a0 = xy[idx], xy0[idx]
+        rev = np.flatnonzero(((np.roll(a, -1, axis=0) - a) * (np.roll(a0, -1, axis=0) - a0)).sum(axis=1) < 0)
+        if len(rev) == 0:
+            break
+        i, j = idx[rev], idx[(rev + 1) % len(idx)]
+        drop[np.where(moved[i] >= moved[j], i, j)] = True
+    return drop
+
+
 def _cuts_corner(xy, i, gap=0.02):
     """Whether the tangents at the ends of segment i meet more than ``gap`` of its length
     away from it (a chord across a corner, not along a smooth arc)."""
@@ -772,13 +793,16 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
         xy0 = np.array([[p.x, p.y] for p in src])
         xy, m, ph, moved, failed = _refine(wc, xy0, tracer.l, tol)
         fresh = moved | np.array([not p.legs for p in src])
-        if lp.closed and (~failed).sum() >= 3:
-            # A superset point beside a sharp corner, whose normal misses the set: dropped; the
-            # chord that replaces it cuts the corner and gets a corner point below.
-            xy, m, ph, fresh = xy[~failed], m[~failed], ph[~failed], fresh[~failed]
-            src = [p for p, f in zip(src, failed) if not f]
-            n_dropped += int(failed.sum())
-            failed = failed[~failed]
+        if lp.closed:
+            # A superset point beside a sharp corner, whose normal misses the set, and one that
+            # moved past its neighbour (the loop would fold): dropped; the chord that replaces
+            # it cuts the corner and gets a corner point below.
+            drop = _folds(xy0, xy, failed)
+            if (~drop).sum() >= 3:
+                xy, m, ph, fresh = xy[~drop], m[~drop], ph[~drop], fresh[~drop]
+                src = [p for p, f in zip(src, drop) if not f]
+                n_dropped += int(drop.sum())
+                failed = failed[~drop]
         for _ in range(CORNER_ROUNDS if lp.closed else 0):
             bad = set(_check_segments(wc, xy, 0.01 * tracer.l))
             # A superset corner moved along its normal slides along one of the two arcs that
