@@ -402,3 +402,15 @@ def test_merlet_m4_centroid_total_wedge_tip(traced_class, grid_class):
     assert ws.complete, ws.missing
     assert ws.n_components == ref.n_components == 1
     assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
+
+
+def test_folds_drop_the_point_that_moved_past_its_neighbour():
+    """A square loop whose point 2 moved 1.5 along its normal-like direction past point 3 (the
+    segment 2 -> 3 now runs against the superset's): point 2, which moved farther, is dropped."""
+    from casws.workspaces import _folds
+    xy0 = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]])
+    xy = xy0.copy()
+    xy[2] = [3.5, 0.2]
+    drop = _folds(xy0, xy, np.zeros(len(xy), bool))
+    assert list(np.flatnonzero(drop)) == [2]
+    assert not _folds(xy0, xy0, np.zeros(len(xy), bool)).any()
