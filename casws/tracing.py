@@ -221,6 +221,9 @@ class Tracer:
                                  if math.hypot(*leg.platform_xy) <= 1e-12 * max(1.0, self.L)
                                  for s in ("min", "max")} if model.has_w else set()
         self._mm_cache = {}
+        # (active_a, active_b) -> True where a change of active set needs no corner: a derived
+        # model (casws.workspaces) sets it for copies of one constraint at neighbouring phi.
+        self.smooth_change = None
         self._bxy = np.array([leg.base_xy for leg in model.legs], float)
         pn = np.array([math.hypot(*leg.platform_xy) for leg in model.legs])
         slack = 1e-9 * max(1.0, self.L)
@@ -310,9 +313,17 @@ class Tracer:
             k += B
         return out
 
+    def _phi_span(self):
+        """(lo, hi) of the sampled orientations: the orientation limits (2.3) within [-pi, pi]."""
+        lim = self.m.orientation
+        return (-math.pi, math.pi) if lim is None else (max(-math.pi, lim[0]), min(math.pi, lim[1]))
+
     def phis(self):
+        # Within the orientation limits: outside them every sample is infeasible, and a narrow
+        # range (an inclusive class of 20 degrees) would get a sixth of the samples.
+        lo, hi = self._phi_span()
         k = self.opts.phi_samples
-        return -math.pi + (np.arange(k) + 0.5) * (2 * math.pi / k)
+        return lo + (np.arange(k) + 0.5) * ((hi - lo) / k)
 
     def best_phi(self, pts):
         """For each point, the sampled orientation with the largest min margin."""
@@ -347,7 +358,7 @@ class Tracer:
         if mm[k] >= 0:
             return True, float(ph[k])
         K = self.opts.phi_samples
-        step = 2 * math.pi / K
+        step = (self._phi_span()[1] - self._phi_span()[0]) / K
         if self._lengths_only and mm[:K].max() < -self._phi_tol():
             # no orientation between the samples can reach zero: a proof when every constraint
             # is a leg length (the bound of _phi_tol holds everywhere, feasible or not)
@@ -1099,7 +1110,8 @@ class Tracer:
             # an open chain's ends have no outer neighbour (a zero step: no turn to test)
             prev = pts[i - 2].u if closed or i >= 2 else a.u
             nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
-            if a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active):
+            if (a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active)
+                    or (self.smooth_change is not None and self.smooth_change(a.active, b.active))):
                 if i < n:
                     out.append(b)
                 continue
@@ -1355,7 +1367,8 @@ class Tracer:
             lip = max(pn) / self.L
         else:
             lip = 1.0 + max(p / max(leg.min, 1e-3 * self.L) for p, leg in zip(pn, self.m.legs))
-        return lip * math.pi / self.opts.phi_samples
+        lo, hi = self._phi_span()
+        return lip * 0.5 * (hi - lo) / self.opts.phi_samples
 
     def _bad_segments(self, xy, phis, lmin, idx=None):
         """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.

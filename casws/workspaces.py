@@ -57,12 +57,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .model import JointLimit, Leg, Manipulator
-from .result import BoundaryPoint, Workspace
+from .result import BoundaryPoint, Workspace, dist_to_polyline, winding
 
 __all__ = ["CLASSES", "SPACING", "check_spec", "add_class_arguments", "class_arguments", "orientation_record", "frozen_model", "inclusive_model",
            "WorstCase", "trace_class"]
@@ -72,6 +72,8 @@ CLASSES = ("maximal", "constant", "inclusive", "total", "dextrous")
 SPACING = math.radians(5.0)
 #: Orientation samples of the dextrous class over the circle.
 DEXTROUS_SAMPLES = 72
+#: Sample points per axis of the tracer's sample search on the frozen models (at least).
+FROZEN_SAMPLES = 160
 #: Rounds of corner points added where a refined segment fails the check.
 CORNER_ROUNDS = 4
 _PI = math.pi
@@ -197,7 +199,8 @@ def frozen_model(model: Manipulator, phis):
     A model without an orientation coordinate whose legs are copies of the
     model's legs with the platform turned by phi_k (joint ``A@k`` at
     R(phi_k) A, leg ``l1@k``; no suffix for a single orientation), each with
-    its joint limits, xi measured from N_U (3.9) at phi_k.  A working point
+    its joint limits, xi measured from N_U (3.9) at phi_k; a leg attached at
+    the working point without a platform joint limit once (``l3@0``).  A working point
     satisfies its constraints exactly when it satisfies the model's at every
     phi_k; the orientation limits (2.3) are not part of it.
 
@@ -210,19 +213,29 @@ def frozen_model(model: Manipulator, phis):
     one = len(phis) == 1
     suffix = (lambda k: "") if one else (lambda k: f"@{k}")
     platform, legs, limits, normals, names = {}, [], [], [], {}
-    n = len(model.legs)
+    # A leg whose platform joint is the working point and that has no platform joint limit
+    # does not depend on phi (its zeta neither): one copy, not K identical ones (with K = 72
+    # for dextrous, every pair of them was a bifurcation candidate of the tracer).
+    at_p = {i for i, leg in enumerate(model.legs) if math.hypot(*leg.platform_xy) == 0.0
+            and not any(jl.leg_index == i and jl.at == "platform" for jl in model.joint_limits)}
+    index = {}
     for k, ph in enumerate(phis):
         for j, xy in model.platform.items():
             platform[j + suffix(k)] = _turn(xy, ph)
-        for leg in model.legs:
+        for i, leg in enumerate(model.legs):
+            if i in at_p and k > 0:
+                continue
             name = leg.name + suffix(k)
+            index[i, k] = len(legs)
             legs.append(Leg(name, leg.base, leg.platform + suffix(k), leg.min, leg.max, leg.base_xy,
                             platform[leg.platform + suffix(k)]))
             normals.append(ph)
             for side in ("min", "max"):
                 names[f"{name}.{side}"] = f"{leg.name}.{side}"
         for jl in model.joint_limits:
-            new = JointLimit(jl.leg + suffix(k), jl.leg_index + k * n, jl.at, jl.min, jl.max)
+            if jl.leg_index in at_p and k > 0:
+                continue
+            new = JointLimit(jl.leg + suffix(k), index[jl.leg_index, k], jl.at, jl.min, jl.max)
             limits.append(new)
             for side in ("min", "max"):
                 names[f"{new.angle}.{side}"] = f"{jl.angle}.{side}"
@@ -284,13 +297,15 @@ class WorstCase:
     periodic: bool = False
     samples: int = 96
 
-    def worst(self, U):
+    def worst(self, U, sign_only=False):
         """Smallest min scaled margin over the range at each point of U (n, 2), and its phi.
 
         The range is sampled densely, then the smallest sample is refined by
         golden-section search on the bracket of its two neighbours (the
         margins are smooth in phi between the kinks of the min, so a dip
-        narrower than one sample spacing is the only one missed).
+        narrower than one sample spacing is the only one missed).  With
+        ``sign_only``, a point whose smallest sample is already negative is not
+        refined (its worst margin is negative all the same).
         """
         U = np.asarray(U, float).reshape(-1, 2)
         n = len(U)
@@ -302,28 +317,31 @@ class WorstCase:
         m = self.oracle.min_margins(np.repeat(U, len(ph), axis=0), np.tile(ph, n)).reshape(n, len(ph))
         k = m.argmin(axis=1)
         best, bphi = m[np.arange(n), k], ph[k]
-        a, b = bphi - h, bphi + h
+        sel = np.flatnonzero(best >= 0) if sign_only else np.arange(n)
+        if len(sel) == 0:
+            return best, bphi
+        Us = U[sel]
+        a, b = bphi[sel] - h, bphi[sel] + h
         if not self.periodic:
             a, b = np.maximum(a, self.lo), np.minimum(b, self.hi)
         g = 0.5 * (math.sqrt(5.0) - 1.0)
         x1, x2 = b - g * (b - a), a + g * (b - a)
-        f1, f2 = self._at(U, x1), self._at(U, x2)
-        for _ in range(40):                       # bracket shrinks to 0.618^40 ~ 4e-9 of 2h
+        f = self._at(np.vstack([Us, Us]), np.concatenate([x1, x2]))
+        f1, f2 = f[:len(sel)], f[len(sel):]
+        for _ in range(22):                       # bracket to 0.618^22 ~ 2.5e-5 of 2h: the margin within ~1e-11
             left = f1 < f2
             b = np.where(left, x2, b)
             a = np.where(left, a, x1)
-            x2n = np.where(left, x1, a + g * (b - a))
-            x1n = np.where(left, b - g * (b - a), x2)
-            f2n = np.where(left, f1, np.nan)
-            f1n = np.where(left, np.nan, f2)
-            need1, need2 = np.isnan(f1n), np.isnan(f2n)
-            f1n[need1] = self._at(U[need1], x1n[need1])
-            f2n[need2] = self._at(U[need2], x2n[need2])
-            x1, x2, f1, f2 = x1n, x2n, f1n, f2n
+            # one new evaluation per point: x1 on the left, x2 on the right
+            x1, x2 = np.where(left, b - g * (b - a), x2), np.where(left, x1, a + g * (b - a))
+            fn = self._at(Us, np.where(left, x1, x2))
+            f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
         fx = np.minimum(f1, f2)
         xg = np.where(f1 <= f2, x1, x2)
-        better = fx < best
-        return np.where(better, fx, best), np.where(better, xg, bphi)
+        better = fx < best[sel]
+        best[sel] = np.where(better, fx, best[sel])
+        bphi[sel] = np.where(better, xg, bphi[sel])
+        return best, bphi
 
     def _at(self, U, phi):
         if len(U) == 0:
@@ -339,15 +357,19 @@ def _inward_normals(xy):
     return nrm / np.maximum(np.hypot(nrm[:, 0], nrm[:, 1]), 1e-300)[:, None]
 
 
-def _refine(wc: WorstCase, xy, step, tol, only=None):
+def _refine(wc: WorstCase, xy, step, tol, only=None, toward=None):
     """Move every point onto the zero of the worst-case margin along the boundary normal.
 
     A point with a negative worst-case margin (the superset's boundary points)
     moves inward, one with a positive margin (a point inserted in the middle
     of a chord) outward.  Returns (refined xy, worst margin, worst phi, moved
     mask, failed mask).  The root is bracketed by doubling from ``step / 64``
-    up to ``4 step``, then located by 40 bisections (``4 step / 2**40``).
-    ``only``: a mask of the points to treat (default all).
+    up to ``4 step``, then located by the Illinois method to a worst margin of ``tol``
+    on the inside end (or a bracket of ``4 step / 2**32``).
+    ``only``: a mask of the points to treat (default all).  ``toward``: per point, a point
+    on the other side of the worst-case boundary to search towards instead of the normal
+    (rows of NaN: none); a corner point outside a sharp corner can lie beside the set, where
+    its normal misses it, but not the middle of the chord it replaces.
     """
     xy = np.array(xy, float)
     m, ph = wc.worst(xy)
@@ -360,31 +382,56 @@ def _refine(wc: WorstCase, xy, step, tol, only=None):
     sign = np.where(m[bad] < 0, 1.0, -1.0)
     nrm = _inward_normals(xy)[bad] * sign[:, None]
     p0 = xy[bad]
-    lo = np.zeros(len(bad))                   # sign * worst margin < 0 at lo
-    hi = np.full(len(bad), np.nan)            # >= 0 at hi
+    lo = np.zeros(len(bad))                   # g = sign * worst margin < 0 at lo
+    hi = np.full(len(bad), np.nan)            # g >= 0 at hi
+    gl, gh = sign * m[bad], np.full(len(bad), np.nan)
+    if toward is not None:
+        tw = np.asarray(toward, float)[bad]
+        dv = tw - p0
+        ln = np.hypot(dv[:, 0], dv[:, 1])
+        use = np.flatnonzero(np.isfinite(ln) & (ln > 0))
+        if len(use):
+            mt, _ = wc.worst(tw[use], sign_only=True)
+            use, mt = use[mt * sign[use] >= 0], mt[mt * sign[use] >= 0]
+            nrm[use] = dv[use] / ln[use, None]
+            hi[use], gh[use] = ln[use], mt * sign[use]
     for flip in (1.0, -1.0):             # the other way too: a normal is reversed where the loop folds
         t = step / 64
         open0 = np.isnan(hi)
         nrm[open0] *= flip
-        lo[open0] = 0.0
+        lo[open0], gl[open0] = 0.0, sign[open0] * m[bad[open0]]
         while t <= 4 * step and np.isnan(hi).any():
             open_ = np.isnan(hi)
-            mt, _ = wc.worst(p0[open_] + t * nrm[open_])
+            mt, _ = wc.worst(p0[open_] + t * nrm[open_], sign_only=True)
             idx = np.flatnonzero(open_)
-            ok = mt * sign[open_] >= 0
-            hi[idx[ok]] = t
-            lo[idx[~ok]] = t
+            g = mt * sign[open_]
+            ok = g >= 0
+            hi[idx[ok]], gh[idx[ok]] = t, g[ok]
+            lo[idx[~ok]], gl[idx[~ok]] = t, g[~ok]
             t *= 2
     found = ~np.isnan(hi)
-    for _ in range(40):
-        if not found.any():
+    # Illinois (regula falsi that halves the value kept twice at one end) on g: the worst
+    # margin is smooth along the normal near the boundary, so a few steps replace the 32
+    # bisections; values on the inside (g >= 0 for sign > 0) are exact (WorstCase.worst).
+    vl, vh = gl.copy(), gh.copy()             # the true values at lo and hi
+    last = np.zeros(len(bad))
+    width = 4 * step / 2 ** 32
+    for _ in range(60):
+        inside_v = np.where(sign > 0, vh, -vl)
+        live = np.flatnonzero(found & (inside_v > tol) & (hi - lo > width))
+        if len(live) == 0:
             break
-        mid = 0.5 * (lo[found] + hi[found])
-        mt, _ = wc.worst(p0[found] + mid[:, None] * nrm[found])
-        up = mt * sign[found] >= 0
-        idx = np.flatnonzero(found)
-        hi[idx[up]] = mid[up]
-        lo[idx[~up]] = mid[~up]
+        a, b, fa, fb = lo[live], hi[live], gl[live], gh[live]
+        t = b - fb * (b - a) / (fb - fa)
+        t = np.clip(np.where(np.isfinite(t), t, 0.5 * (a + b)), a + 1e-3 * (b - a), b - 1e-3 * (b - a))
+        mt, _ = wc.worst(p0[live] + t[:, None] * nrm[live], sign_only=True)
+        g = mt * sign[live]
+        up = g >= 0
+        i_up, i_dn = live[up], live[~up]
+        gl[i_up] = np.where(last[i_up] > 0, 0.5 * gl[i_up], gl[i_up])
+        gh[i_dn] = np.where(last[i_dn] < 0, 0.5 * gh[i_dn], gh[i_dn])
+        hi[i_up], gh[i_up], vh[i_up], last[i_up] = t[up], g[up], g[up], 1.0
+        lo[i_dn], gl[i_dn], vl[i_dn], last[i_dn] = t[~up], g[~up], g[~up], -1.0
     out = xy.copy()
     # The end of the bracket that satisfies the worst case: inside for certain.
     end = np.where(sign[found] > 0, hi[found], lo[found])
@@ -414,10 +461,10 @@ def _check_segments(wc: WorstCase, xy, min_len):
     mid = 0.5 * (a[sel] + b[sel])
     ins = np.zeros(len(sel), bool)
     for f in (0.25, 0.05, 0.01):
-        ins |= wc.worst(mid + f * ln[sel, None] * nrm)[0] >= 0
+        ins |= wc.worst(mid + f * ln[sel, None] * nrm, sign_only=True)[0] >= 0
     outs = np.ones(len(sel), bool)
     for f in (0.25, 0.05):
-        outs &= wc.worst(mid - f * ln[sel, None] * nrm)[0] >= 0
+        outs &= wc.worst(mid - f * ln[sel, None] * nrm, sign_only=True)[0] >= 0
     return list(sel[~ins | outs])
 
 
@@ -496,10 +543,28 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
                 return _empty(model, workspace, method, solver, orient, reason, True, t0)
             phis = list(-_PI + 2 * _PI * np.arange(DEXTROUS_SAMPLES) / DEXTROUS_SAMPLES)
         derived, names = frozen_model(model, phis)
-    tracer = Tracer(derived, method, solver, opts)
+    def make_tracer(o):
+        tr = Tracer(derived, method, solver, o)
+        if names is not None and len(phis) > 1:
+            k, periodic = len(phis), workspace == "dextrous"
+            tr.smooth_change = lambda a, b: _neighbour_copies(set(a) | set(b), names, derived, k, periodic)
+        return tr
+    tracer = make_tracer(opts)
     try:
-        ws = tracer.run()
+        try:
+            ws = tracer.run()
+        except TraceError:
+            if names is None or opts.samples >= FROZEN_SAMPLES:
+                raise
+            # Without an orientation each sample is one evaluation of the margins, not
+            # ``phi_samples`` of them: a finer sample search is cheap, and finds the small
+            # total workspaces of the Haug variations (0.002 of area, 0.015 wide).
+            tracer = make_tracer(replace(opts, samples=FROZEN_SAMPLES))
+            ws = tracer.run()
     except TraceError as exc:
+        proof = _disjoint_constants(model, phis, method, solver, options) if workspace == "total" else None
+        if proof is not None:
+            return _empty(model, workspace, method, solver, orient, proof, True, t0)
         return _empty(model, workspace, method, solver, orient,
                       f"no feasible configuration found by the sample search, which does not prove the "
                       f"workspace empty ({exc})", False, t0)
@@ -517,6 +582,72 @@ def trace_class(model: Manipulator, workspace, phi=None, phi_range=None, method=
     return ws
 
 
+def _segments(ws):
+    """The boundary segments of a workspace as (start, end) arrays."""
+    a = np.vstack([lp.xy for lp in ws.loops])
+    b = np.vstack([np.roll(lp.xy, -1, axis=0) for lp in ws.loops])
+    return a, b
+
+
+def _point_segment(p, a, b):
+    """Distances (n, m) from points p (n, 2) to segments a -> b (m, 2 each)."""
+    d = b - a
+    t = ((p[:, None, :] - a[None]) * d[None]).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-300)[None]
+    c = a[None] + np.clip(t, 0.0, 1.0)[..., None] * d[None]
+    return np.hypot(*(p[:, None, :] - c).transpose(2, 0, 1))
+
+
+def _separation(a: Workspace, b: Workspace):
+    """The distance between the regions of two traced workspaces when they are disjoint
+    with room to spare, else None.
+
+    No vertex of one lies in the other (winding numbers of the loops: outer +1, void -1), no
+    boundary segments cross, and every segment of one is farther from every segment of the
+    other than a quarter of the sum of their lengths: each trace passed the segment check, by
+    which a point a quarter of a segment outside its middle is unreachable, so neither region
+    reaches farther than that beyond its polygon.
+    """
+    (p0, p1), (q0, q1) = _segments(a), _segments(b)
+    for pts, ws in ((p0, b), (q0, a)):
+        if (sum(winding(lp.xy, pts) for lp in ws.loops) > 0).any():
+            return None
+    r, s = p1 - p0, q1 - q0
+    w = q0[None, :, :] - p0[:, None, :]
+    den = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[..., 0] * s[None, :, 1] - w[..., 1] * s[None, :, 0]) / den
+        u = (w[..., 0] * r[:, None, 1] - w[..., 1] * r[:, None, 0]) / den
+    if np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
+        return None
+    # without a crossing, two segments are closest at an end of one of them
+    d = np.minimum.reduce([_point_segment(p0, q0, q1), _point_segment(p1, q0, q1),
+                           _point_segment(q0, p0, p1).T, _point_segment(q1, p0, p1).T])
+    room = 0.25 * (np.hypot(*r.T)[:, None] + np.hypot(*s.T)[None, :])
+    return float(d.min()) if np.all(d > room) else None
+
+
+def _disjoint_constants(model, phis, method, solver, options):
+    """A proof that the total workspace of the orientations ``phis`` is empty, or None.
+
+    The total workspace lies in the constant-orientation workspace at every phi of the
+    range; two of them at the samples ``phis`` (the ends first), each traced complete and
+    non-empty, that are disjoint (:func:`_separation`) leave it empty.
+    """
+    order = [phis[0], phis[-1]] + list(phis[1:-1])
+    traced = []
+    for ph in order:
+        ws = trace_class(model, "constant", phi=float(ph), method=method, solver=solver, **options)
+        if not ws.complete or not ws.loops:
+            continue
+        for ph2, other in traced:
+            d = _separation(ws, other)
+            if d is not None:
+                return (f"the constant-orientation workspaces at {math.degrees(ph2):.6g} deg and "
+                        f"{math.degrees(ph):.6g} deg, both traced complete, are disjoint ({d:.3g} apart)")
+        traced.append((ph, ws))
+    return None
+
+
 def _remap(model, p: BoundaryPoint, names, phi, active=None):
     """A boundary point of a derived model as a point of the model at orientation phi."""
     act = list(dict.fromkeys(names.get(a, a) for a in p.active)) if active is None else list(active)
@@ -524,6 +655,41 @@ def _remap(model, p: BoundaryPoint, names, phi, active=None):
     bif = bool(p.bifurcation and len(act) >= 2)     # a corner between copies of one constraint is none
     return BoundaryPoint(x=float(p.x), y=float(p.y), phi=float(phi), legs=legs, active=act, bifurcation=bif,
                          label=_label(model, act) if bif else None, pi_point=bool(p.pi_point))
+
+
+def _copy_of(derived, name):
+    """The orientation index k of a constraint of a :func:`frozen_model` (``l1@k.min``, or a joint
+    angle of leg ``l1@k`` by its 1-based leg position, ``xi4.max``)."""
+    head = name.rsplit(".", 1)[0]
+    if "@" not in head:
+        head = derived.legs[int(head.lstrip("xizeta")) - 1].name
+    return int(head.split("@")[1]) if "@" in head else 0
+
+
+def _neighbour_copies(active, names, derived, k, periodic):
+    """Whether the constraints ``active`` of a :func:`frozen_model` of ``k`` orientations are
+    copies of one constraint of the model at two neighbouring orientations.
+
+    Where the active copy changes from phi_k to phi_k+1 the superset has a corner, but the
+    worst-case boundary is smooth there (the envelope of the copies) and lies about one
+    sample's dip, O(h^2), farther in.  Such a corner needs no bifurcation point: moved there
+    along their own normals, it and the chord point next to it could cross and fold the loop
+    (merlet_M3_C), and on the dextrous class of 72 copies locating them all took minutes
+    (merlet_M4_C).  A corner between copies farther apart (the worst phi jumps, as between
+    the ends of the range) is a true corner.
+    """
+    if len({names.get(a, a) for a in active}) != 1:
+        return False
+    ks = sorted({_copy_of(derived, a) for a in active})
+    return len(ks) == 2 and (ks[1] - ks[0] == 1 or (periodic and ks[1] - ks[0] == k - 1))
+
+
+def _true_points(points, names, derived, k, periodic):
+    """The points of a superset loop without its corners between neighbouring copies of one
+    constraint (:func:`_neighbour_copies`)."""
+    keep = [p for p in points if p.pi_point or not p.bifurcation
+            or not _neighbour_copies(p.active, names, derived, k, periodic)]
+    return keep if len(keep) >= 3 else list(points)
 
 
 def _densify(points, step):
@@ -540,8 +706,9 @@ def _densify(points, step):
 
 def _corner(xy, i):
     """Where the tangents at the ends of segment i meet (the lines through points i-1, i
-    and i+2, i+1), or its midpoint when they do not meet ahead of both ends within one
-    segment length: the new point of a segment that cuts a corner."""
+    and i+2, i+1), or its midpoint when they do not meet ahead of both ends within the
+    longest of the three segments (the tip of a thin wedge lies several lengths of a short
+    segment ahead): the new point of a segment that cuts a corner."""
     n = len(xy)
     a0, a1, b1, b0 = xy[(i - 1) % n], xy[i], xy[(i + 1) % n], xy[(i + 2) % n]
     mid = 0.5 * (a1 + b1)
@@ -552,20 +719,56 @@ def _corner(xy, i):
         t = (r[0] * db[1] - r[1] * db[0]) / den
         u = (r[0] * da[1] - r[1] * da[0]) / den
         c = a1 + t * da
-        if t > 0 and u > 0 and np.hypot(*(c - mid)) <= np.hypot(*(b1 - a1)):
+        reach = max(np.hypot(*(b1 - a1)), np.hypot(*da), np.hypot(*db))
+        if t > 0 and u > 0 and np.hypot(*(c - mid)) <= reach:
             return c
     return mid
+
+
+def _folds(xy0, xy, drop):
+    """``drop`` (a mask of points) grown until no segment between kept points runs against
+    the superset segment between the same points: of the two ends of a reversed segment,
+    the one that moved farther is dropped.  Points moved onto the worst-case boundary along
+    their own normals can cross where the superset lies far outside it (a dip of 0.2 next
+    to a chord point 0.05 away on merlet_M3_C and merlet_M1_C)."""
+    drop = np.array(drop, bool)
+    moved = np.hypot(*(xy - xy0).T)
+    for _ in range(len(xy)):
+        idx = np.flatnonzero(~drop)
+        if len(idx) < 4:
+            break
+        a, a0 = xy[idx], xy0[idx]
+        rev = np.flatnonzero(((np.roll(a, -1, axis=0) - a) * (np.roll(a0, -1, axis=0) - a0)).sum(axis=1) < 0)
+        if len(rev) == 0:
+            break
+        i, j = idx[rev], idx[(rev + 1) % len(idx)]
+        drop[np.where(moved[i] >= moved[j], i, j)] = True
+    return drop
+
+
+def _cuts_corner(xy, i, gap=0.02):
+    """Whether the tangents at the ends of segment i meet more than ``gap`` of its length
+    away from it (a chord across a corner, not along a smooth arc)."""
+    a, b = xy[i], xy[(i + 1) % len(xy)]
+    d = b - a
+    ln = math.hypot(*d)
+    c = _corner(xy, i) - a
+    return ln > 0 and abs(d[0] * c[1] - d[1] * c[0]) > gap * ln * ln
 
 
 def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace, phi_range):
     """Step 2 of the module docstring on every loop of ``ws`` (in place).
 
-    A point is added on the worst-case boundary in the middle of every chord
-    longer than l / 2.  A segment that fails the segment check (typically a
-    chord cutting a corner, where the superset's boundary is a chain of arcs
-    of several copies, each shorter than l) gets a new point where the
-    tangents at its ends meet, moved onto the worst-case boundary; up to
-    :data:`CORNER_ROUNDS` times.  The tracer's own segment check of the
+    The superset's corners between neighbouring copies of one constraint are
+    dropped first (:func:`_true_points`), and a point is added in the middle
+    of every chord longer than l / 2; all are moved onto the worst-case
+    boundary, and a superset point whose normal misses it is dropped.  A
+    segment that fails the segment check, or whose end tangents meet off it
+    (:func:`_cuts_corner`; typically a chord cutting a corner, where the
+    superset's boundary is a chain of arcs of several copies, each shorter
+    than l), gets a new point where the tangents meet, moved towards the
+    chord's middle onto the worst-case boundary; up to :data:`CORNER_ROUNDS`
+    times.  The tracer's own segment check of the
     superset is replaced by the final check against the worst case.
     """
     from .tracing import Tracer
@@ -577,34 +780,56 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
         wc = WorstCase(oracle, phi_range[0], phi_range[1], samples=max(96, 8 * k))
     scale = np.array([model.length_scale if u == "length" else 1.0 for u in model.constraint_units])
     tol = 1e-8                  # scaled margin (length / L): far below the area tolerance
-    n_moved = n_failed = n_corner = 0
+    n_moved = n_failed = n_corner = n_dropped = 0
     bad_segments = 0
     for lp in ws.loops:
         if len(lp.points) < 3:
             continue
-        src = _densify(lp.points, 0.5 * tracer.l) if lp.closed else list(lp.points)
+        if lp.closed:
+            pts0 = _true_points(lp.points, names, tracer.m, ws.stats["orientation_samples"], wc.periodic)
+            src = _densify(pts0, 0.5 * tracer.l)
+        else:
+            src = list(lp.points)
         xy0 = np.array([[p.x, p.y] for p in src])
         xy, m, ph, moved, failed = _refine(wc, xy0, tracer.l, tol)
         fresh = moved | np.array([not p.legs for p in src])
+        if lp.closed:
+            # A superset point beside a sharp corner, whose normal misses the set, and one that
+            # moved past its neighbour (the loop would fold): dropped; the chord that replaces
+            # it cuts the corner and gets a corner point below.
+            drop = _folds(xy0, xy, failed)
+            if (~drop).sum() >= 3:
+                xy, m, ph, fresh = xy[~drop], m[~drop], ph[~drop], fresh[~drop]
+                src = [p for p, f in zip(src, drop) if not f]
+                n_dropped += int(drop.sum())
+                failed = failed[~drop]
         for _ in range(CORNER_ROUNDS if lp.closed else 0):
             bad = set(_check_segments(wc, xy, 0.01 * tracer.l))
+            # A superset corner moved along its normal slides along one of the two arcs that
+            # meet there, and the chord on the other side cuts the corner: a sliver too thin
+            # for the segment check, but the tangents at the chord's ends meet well off it.
+            bad |= {i for i in range(len(xy)) if _cuts_corner(xy, i)}
             if not bad:
                 break
             order = []
             for i in range(len(xy)):
-                order.append((i, None))
+                order.append((i, None, None))
                 if i in bad:
-                    order.append((None, _corner(xy, i)))
+                    order.append((None, _corner(xy, i), 0.5 * (xy[i] + xy[(i + 1) % len(xy)])))
+            toward = np.array([[np.nan, np.nan] if i is not None else mid for i, _, mid in order])
+            order = [(i, c) for i, c, _ in order]
             xy = np.array([xy[i] if i is not None else c for i, c in order])
             new = np.array([i is None for i, _ in order])
             keep = [i for i, _ in order if i is not None]
             src = [src[i] if i is not None else None for i, _ in order]
             m, ph, failed = _spread(m, keep, new), _spread(ph, keep, new), _spread(failed, keep, new, False)
             fresh = _spread(fresh, keep, new, True)
-            xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new)
+            xy, m2, ph2, moved2, failed2 = _refine(wc, xy, tracer.l, tol, only=new, toward=toward)
             m, ph = np.where(new, m2, m), np.where(new, ph2, ph)
-            failed |= failed2
-            n_corner += int(new.sum())
+            ok = ~failed2                      # a corner point that finds no boundary is not kept
+            xy, m, ph, failed, fresh = xy[ok], m[ok], ph[ok], failed[ok], fresh[ok]
+            src = [p for p, k in zip(src, ok) if k]
+            n_corner += int((new & ok).sum())
         n_moved += int(moved.sum())
         n_failed += int(failed.sum())
         pts = []
@@ -627,6 +852,7 @@ def _refine_workspace(model, ws, names, tracer, opts, method, solver, workspace,
     ws.complete = not ws.missing and all(lp.closed for lp in ws.loops)
     ws.stats["refined_points"] = n_moved
     ws.stats["corner_points"] = n_corner
+    ws.stats["dropped_points"] = n_dropped
     ws.stats["refine_failed"] = n_failed
 
 
