@@ -173,6 +173,29 @@ def _model_entry(path, grid_n, classes, fig_dir):
     return rows, grid, (class_rows(path, grid_n, fig_dir=fig_dir) if classes else [])
 
 
+def _cost_order(paths, out):
+    """Indices of ``paths``, the costliest models first, so that no worker is left with a long
+    model at the end while the others are idle: by the seconds of the previous report in
+    ``out`` where it has the model, else models with a leg at the working point (redundancy,
+    chapter 5: the longest traces) first."""
+    from .model import load_model
+    prev = {}
+    try:
+        for m in json.loads((Path(out) / "report.json").read_text()):
+            prev[m["model"]] = (m["grid"]["seconds"] + sum(r["seconds"] for r in m["runs"])
+                                + sum(r["seconds"] for r in m.get("classes", [])))
+    except (OSError, ValueError, KeyError, TypeError):
+        prev = {}
+
+    def cost(k):
+        stem = Path(paths[k]).stem
+        if stem in prev:
+            return (0, -prev[stem])
+        m = load_model(paths[k])
+        return (1, 0.0 if m.has_w and any(math.hypot(*leg.platform_xy) <= 1e-12 for leg in m.legs) else 1.0)
+    return sorted(range(len(paths)), key=cost)
+
+
 def _entries(paths, grid_n, classes, fig_dir, workers):
     """Yield ``(index, (rows, grid, classes))`` per model as they finish, on ``workers``
     local processes (1: in this process).  Models are independent, so they run in parallel."""
@@ -182,14 +205,7 @@ def _entries(paths, grid_n, classes, fig_dir, workers):
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    from .model import load_model
-
-    def redundant(path):   # a leg at the working point: +phi and -phi passes (chapter 5), the longest traces
-        m = load_model(path)
-        return m.has_w and any(math.hypot(*leg.platform_xy) <= 1e-12 for leg in m.legs)
-    # The costliest models first, so that no worker is left with a long model at the end while
-    # the others are idle.
-    order = sorted(range(len(paths)), key=lambda k: not redundant(paths[k]))
+    order = _cost_order(paths, fig_dir)
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futs = {pool.submit(_model_entry, paths[k], grid_n, classes, fig_dir): k for k in order}
         for fut in as_completed(futs):
