@@ -259,6 +259,22 @@ class _Job:
         """A queued job cannot be withdrawn; the build process goes on with it."""
 
 
+class _Done:
+    """The ``poll`` / ``wait`` / ``kill`` of a build that ran in the caller (finished)."""
+
+    def __init__(self, returncode: int):
+        self.returncode = returncode
+
+    def poll(self):
+        return self.returncode
+
+    def wait(self, timeout=None):
+        return self.returncode
+
+    def kill(self):
+        """Nothing to stop."""
+
+
 def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=None):
     """Build ``functions`` into one library ``<cache>/<name>.so``.
 
@@ -302,26 +318,11 @@ def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=N
             return _Job(server, lib, log), lib, log
     if functions is None:
         functions = lambda: _job_functions({"recipe": recipe[0], "args": recipe[1]})  # noqa: E731
-
-    class _Done:
-        returncode = 0
-
-        def __init__(self, ok):
-            self.returncode = 0 if ok else 1
-
-        def poll(self):
-            return self.returncode
-
-        def wait(self, timeout=None):
-            return self.returncode
-
-        def kill(self):
-            pass
     try:
         _build_here(functions, d, name, flags, cc)
-        return _Done(True), lib, log
+        return _Done(0), lib, log
     except Exception:  # noqa: BLE001 - reported in the log
-        return _Done(False), lib, log
+        return _Done(1), lib, log
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--serve"]:

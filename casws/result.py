@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding", "dist_to_polyline"]
+__all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding", "dist_to_polyline",
+           "segment_distances"]
 
 SCHEMA = "casws.result/1"
 
@@ -79,6 +80,16 @@ def winding(xy, pts) -> np.ndarray:
     return up.sum(axis=1) - down.sum(axis=1)
 
 
+def segment_distances(pts, a, b) -> np.ndarray:
+    """Distances (n, m) from the points ``pts`` (n, 2) to the segments ``a[j] -> b[j]`` (m, 2 each)."""
+    pts, a, b = (np.asarray(v, float).reshape(-1, 2) for v in (pts, a, b))
+    ab = b - a
+    den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
+    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / den[None], 0.0, 1.0)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.sqrt(((pts[:, None, :] - proj) ** 2).sum(axis=2))
+
+
 def dist_to_polyline(pts, poly, closed=True, block=512) -> np.ndarray:
     """Distance of each point of ``pts`` (n, 2) to the polyline ``poly`` (closed or open).
 
@@ -92,14 +103,9 @@ def dist_to_polyline(pts, poly, closed=True, block=512) -> np.ndarray:
         return np.hypot(*(pts - poly[0]).T)
     a = poly if closed else poly[:-1]
     b = np.roll(poly, -1, axis=0) if closed else poly[1:]
-    ab = b - a
-    den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
     out = np.empty(len(pts))
     for k in range(0, len(pts), block):
-        p = pts[k:k + block]
-        t = np.clip(((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / den[None], 0.0, 1.0)
-        proj = a[None] + t[..., None] * ab[None]
-        out[k:k + block] = np.sqrt(((p[:, None, :] - proj) ** 2).sum(axis=2)).min(axis=1)
+        out[k:k + block] = segment_distances(pts[k:k + block], a, b).min(axis=1)
     return out
 
 

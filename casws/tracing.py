@@ -50,7 +50,7 @@ from .compiled import compiled
 from .model import Manipulator, load_model
 from .problems import (bifurcation_family, bifurcation_weights, chord_problem, nearest_problem, pi_point_problem,
                        radiating_problem, ray_problem)
-from .result import BoundaryPoint, Loop, Workspace, dist_to_polyline, shoelace, winding
+from .result import BoundaryPoint, Loop, Workspace, dist_to_polyline, segment_distances, shoelace, winding
 from .solvers import get_solver
 
 __all__ = ["TraceOptions", "trace_workspace", "Tracer", "TraceError"]
@@ -358,7 +358,8 @@ class Tracer:
         if mm[k] >= 0:
             return True, float(ph[k])
         K = self.opts.phi_samples
-        step = (self._phi_span()[1] - self._phi_span()[0]) / K
+        lo, hi = self._phi_span()
+        step = (hi - lo) / K
         if self._lengths_only and mm[:K].max() < -self._phi_tol():
             # no orientation between the samples can reach zero: a proof when every constraint
             # is a leg length (the bound of _phi_tol holds everywhere, feasible or not)
@@ -1604,17 +1605,13 @@ class Tracer:
         idx = np.asarray(idx, int) % n
         out = np.full(len(idx), np.inf)
         a, b = xy[idx], xy[(idx + 1) % n]
-        ab = b - a
-        den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
         for v in voids:
             v = np.asarray(v, float).reshape(-1, 2)
             ends = _dist_to_polyline(xy, v)                          # the segments' ends to the void
             d = np.minimum(ends[idx], ends[(idx + 1) % n])
             for k in range(0, len(idx), 512):                       # the void's points to the segments
                 sl = slice(k, k + 512)
-                t = np.clip(((v[:, None, :] - a[None, sl]) * ab[None, sl]).sum(axis=2) / den[None, sl], 0.0, 1.0)
-                gap = v[:, None, :] - (a[None, sl] + t[..., None] * ab[None, sl])
-                d[sl] = np.minimum(d[sl], np.sqrt((gap ** 2).sum(axis=2)).min(axis=0))
+                d[sl] = np.minimum(d[sl], segment_distances(v, a[sl], b[sl]).min(axis=0))
             out = np.minimum(out, d)
         return out
 

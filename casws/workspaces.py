@@ -62,7 +62,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .model import JointLimit, Leg, Manipulator
-from .result import BoundaryPoint, Workspace, dist_to_polyline, winding
+from .result import BoundaryPoint, Workspace, segment_distances, winding
 
 __all__ = ["CLASSES", "SPACING", "check_spec", "add_class_arguments", "class_arguments", "orientation_record", "frozen_model", "inclusive_model",
            "WorstCase", "trace_class"]
@@ -589,14 +589,6 @@ def _segments(ws):
     return a, b
 
 
-def _point_segment(p, a, b):
-    """Distances (n, m) from points p (n, 2) to segments a -> b (m, 2 each)."""
-    d = b - a
-    t = ((p[:, None, :] - a[None]) * d[None]).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-300)[None]
-    c = a[None] + np.clip(t, 0.0, 1.0)[..., None] * d[None]
-    return np.hypot(*(p[:, None, :] - c).transpose(2, 0, 1))
-
-
 def _separation(a: Workspace, b: Workspace):
     """The distance between the regions of two traced workspaces when they are disjoint
     with room to spare, else None.
@@ -620,8 +612,8 @@ def _separation(a: Workspace, b: Workspace):
     if np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
         return None
     # without a crossing, two segments are closest at an end of one of them
-    d = np.minimum.reduce([_point_segment(p0, q0, q1), _point_segment(p1, q0, q1),
-                           _point_segment(q0, p0, p1).T, _point_segment(q1, p0, p1).T])
+    d = np.minimum.reduce([segment_distances(p0, q0, q1), segment_distances(p1, q0, q1),
+                           segment_distances(q0, p0, p1).T, segment_distances(q1, p0, p1).T])
     room = 0.25 * (np.hypot(*r.T)[:, None] + np.hypot(*s.T)[None, :])
     return float(d.min()) if np.all(d > room) else None
 
