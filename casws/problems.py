@@ -222,9 +222,7 @@ def bifurcation_problem(model, active, collinear: str | None = None) -> Problem:
 
 @lru_cache(maxsize=None)
 def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem:
-    unknown = [n for n in active if n not in model.constraint_names]
-    if unknown:
-        raise KeyError(f"unknown constraint(s) {unknown}; known: {', '.join(model.constraint_names)}")
+    bifurcation_weights(model, active, collinear)        # unknown names: KeyError
     L = model.length_scale
     z, u, w, index = _vars(model)
     g, names, _ = model_constraints(model, u, w)
@@ -232,8 +230,6 @@ def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem
     f = ca.sumsqr(g[idx]) if idx else ca.SX(0)
     if collinear is not None:
         legs = [leg.name for leg in model.legs]
-        if collinear not in legs:
-            raise KeyError(f"unknown leg {collinear!r}; known: {', '.join(legs)}")
         ab = model.collinearity_expr(u, w)[legs.index(collinear)]
         f = f + (ab / L ** 2) ** 2                         # collinearity term of (3.23)
     p = ca.SX(0, 1)

@@ -549,8 +549,7 @@ class _Kernel:
         self._sym = (x, th, fx, Gx)
         self._fg = ca.Function("lfopc_fg", [x, th], [fx, Gx])
         # What a build process needs to make the same functions (:meth:`recipe`).
-        self._src = (ca.Function("lfopc_nlp", [x, p], [f, g]), problem.lbx, problem.ubx, problem.lbg,
-                     problem.ubg, tuple(problem.names))
+        self._src = ((x, p, f, g), problem.lbx, problem.ubx, problem.lbg, problem.ubg, tuple(problem.names))
         self._folds = self._polish_fn = self._kkt = self._kkt_gn = None
         self.cse = False
         self.regime = "casadi"
@@ -751,7 +750,8 @@ class _Kernel:
         """``("module:function", kwargs)`` with which a build process makes :meth:`functions`
         (:func:`casws.compiled.start_build`): the problem's f and g serialized, its bounds and
         names (JSON), so that the caller constructs nothing."""
-        F, lbx, ubx, lbg, ubg, names = self._src
+        (x, p, f, g), lbx, ubx, lbg, ubg, names = self._src
+        F = ca.Function("lfopc_nlp", [x, p], [f, g])
         as_list = lambda a: [float(v) for v in np.asarray(a, float).reshape(-1)]  # noqa: E731
         return (f"{__name__}:kernel_functions",
                 {"fg": F.serialize(), "lbx": as_list(lbx), "ubx": as_list(ubx), "lbg": as_list(lbg),
