@@ -1259,7 +1259,8 @@ class Tracer:
         # Not by the ray method: with (5.8), a redundant ray of problem (i) is polished with
         # the plain objective (ray_at), and the farthest point of the ray does not depend on
         # phi; the +phi and -phi passes would retrace the same x-y boundary (scripts/
-        # reproduce_thesis.py, Figure 5-3: to 3e-14), only with other orientations.
+        # reproduce_thesis.py, Figure 5-3: to 1.8e-4 of the diameter, the polygons' resolution), only
+        # with other orientations.
         if self.opts.redundancy and self.method == "chord" and pts and self._redundant_loop(pts):
             self.log("  redundant boundary: tracing with the +phi and -phi modifications (5.8)/(5.9)")
             passes = [(pts, closed)]

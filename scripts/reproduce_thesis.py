@@ -32,6 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import casws  # noqa: E402
+from casws.result import dist_to_polyline  # noqa: E402
 from casws.tracing import TraceOptions, Tracer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -95,10 +96,13 @@ def figure_5_3(solver, path):
         axes[1][j].set_ylabel("phi [rad]", fontsize=7)
         axes[1][j].tick_params(labelsize=6)
     axes[0][0].legend(fontsize=6, loc="center")
-    du = max(float(np.linalg.norm(a.u - b.u)) for a, b in zip(passes[1.0], passes[-1.0]))
+    # the passes need not have the same rays: compare the two boundaries as curves (Hausdorff)
+    pa, pb = (np.array([p.u for p in passes[sg]]) for sg in (1.0, -1.0))
+    du = max(float(dist_to_polyline(pa, pb).max()), float(dist_to_polyline(pb, pa).max()))
     fig.suptitle("Figure 5-3: M3 at C, 5 <= l_i <= 20, ray method from (10, 25) with the +phi and -phi "
-                 f"modifications\n(grey: maximal workspace by the chord method, voids white; the x-y paths coincide to "
-                 f"{du:.1e}, the orientations differ)", fontsize=9)
+                 f"modifications\n(grey: maximal workspace by the chord method, voids white)\nthe x-y paths lie within "
+                 f"{du:.1e} of each other ({du / full.diameter:.1e} of the diameter), the orientations differ",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
