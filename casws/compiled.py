@@ -9,9 +9,15 @@ switches to the library as soon as it lands), so that a run never waits for
 gcc and the next run is fast.  ``CASWS_NO_COMPILE=1`` or a missing
 compiler: the Function is always returned as it is.
 
-Background builds run in one build process per run, started on the first
-request (``python -m casws.compiled --serve``, a fresh interpreter: spawned,
-not forked, so that the run neither copies its memory nor pays the
+Background builds run in one build process per run (``python -m
+casws.compiled --serve``), started a few seconds (``CASWS_BUILD_DELAY``,
+default 3) after the first request, or when the run ends if that is sooner: a short run (a
+``python -m casws.trace`` of a small model) never shares the machine with
+gcc, and its builds are there for the next run; a long run gets its libraries
+while it runs.  A job still queued when the run ends is sent in its
+*at-exit* form when it has one (for LFOPC's kernels: the optimized build for
+later runs instead of the quick ``-O0`` one meant to land within the run).
+The build process is a fresh interpreter (spawned, not forked, so that the run neither copies its memory nor pays the
 copy-on-write faults of a forked child).  It runs in its own session at idle
 priority (the scheduling group's nice value 19 and ``SCHED_IDLE``, else
 ``nice 19``), so that it only uses CPU time the run leaves unused; it takes
@@ -30,6 +36,7 @@ and the compiler flags.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import importlib
 import json
@@ -53,6 +60,18 @@ FLAGS = ("-O2",)
 _STARTED: set = set()
 _LOCK = threading.Lock()
 _SERVER = None                 # the build process of this run (subprocess.Popen)
+_QLOCK = threading.Lock()      # guards the queue below and the start of _SERVER
+_QUEUED: list = []             # jobs (_Job) not yet sent to the build process
+_TIMER = None                  # sends them BUILD_DELAY s after the first one
+_PID = None                    # the process the queue belongs to (a forked child starts its own)
+
+
+def _build_delay() -> float:
+    """Seconds from the first queued build to the start of the build process (``CASWS_BUILD_DELAY``)."""
+    try:
+        return max(0.0, float(os.environ.get("CASWS_BUILD_DELAY", "3")))
+    except ValueError:
+        return 3.0
 
 
 def cache_dir() -> Path:
@@ -72,13 +91,14 @@ def compiler():
     return None
 
 
-def compiled(f: ca.Function, flags=FLAGS, swap=False):
+def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
     """The compiled version of ``f`` if it is in the cache, else ``f`` (and a build is queued).
 
     The returned Function has the same name, inputs and outputs as ``f``.
     ``swap=True``: when the library is not cached yet, a callable
     (:class:`Swapping`) that evaluates ``f`` until the background build has
     landed and the library from then on, instead of ``f`` for the whole run.
+    ``soon``: build now rather than after the delay (:func:`start_build`).
     """
     if os.environ.get("CASWS_NO_COMPILE") or compiler() is None:
         return f
@@ -94,7 +114,7 @@ def compiled(f: ca.Function, flags=FLAGS, swap=False):
         if name not in _STARTED:
             _STARTED.add(name)
             try:
-                start_build([f], name, flags)
+                start_build([f], name, flags, soon=soon)
             except Exception:  # compilation is an optimisation only
                 return f
     return Swapping(f, lib) if swap else f
@@ -219,7 +239,7 @@ def _serve() -> int:
 
 
 def _server():
-    """The build process of this run, started on first use."""
+    """The build process of this run, started on first use (call with ``_QLOCK`` held)."""
     global _SERVER
     if _SERVER is None or _SERVER.poll() is not None:
         env = dict(os.environ)
@@ -233,21 +253,112 @@ def _server():
     return _SERVER
 
 
-class _Job:
-    """The ``poll`` / ``wait`` / ``kill`` of :class:`subprocess.Popen` for one queued build."""
+def _send(jobs, at_exit=False) -> None:
+    """Send ``jobs`` to the build process (starting it; call with ``_QLOCK`` held)."""
+    server = _server()
+    for job in jobs:
+        if at_exit:
+            job.to_at_exit()
+        try:
+            server.stdin.write(job.path + "\n")
+            server.stdin.flush()
+            job.server = server
+        except OSError:
+            job.server = _FAILED
 
-    def __init__(self, server, lib: Path, log: Path):
-        self.server, self.lib, self.log, self.returncode = server, lib, log, None
+
+def _dispatch(at_exit=False) -> None:
+    """Send the held-back jobs to the build process; at the run's end, in their at-exit form.
+    A job that cannot be sent (the process is gone) is built here, waited for."""
+    global _TIMER
+    with _QLOCK:
+        if _PID != os.getpid():
+            return
+        if _TIMER is not None:
+            _TIMER.cancel()
+            _TIMER = None
+        jobs = list(_QUEUED)
+        _QUEUED.clear()
+        if jobs:
+            _send(jobs, at_exit)
+    for job in jobs:
+        if job.server is _FAILED and not at_exit:
+            job.build_here()
+
+
+def _at_exit() -> None:
+    try:
+        _dispatch(at_exit=True)
+    except Exception:  # noqa: BLE001 - builds are an optimisation; never fail the run's exit
+        pass
+
+
+atexit.register(_at_exit)
+
+
+def _enqueue(job, soon=False) -> None:
+    """Send ``job`` now (``soon``), or hold it back until :func:`_build_delay` seconds after the
+    first held-back job, or until the run ends."""
+    global _TIMER, _PID, _SERVER
+    with _QLOCK:
+        if _PID != os.getpid():           # a forked child: none of the parent's queue or timer is ours
+            _PID, _TIMER, _SERVER = os.getpid(), None, None
+            _QUEUED.clear()
+        if soon:
+            _send([job])
+        else:
+            _QUEUED.append(job)
+            if _TIMER is None:
+                _TIMER = threading.Timer(_build_delay(), _dispatch)
+                _TIMER.daemon = True
+                _TIMER.start()
+    if job.server is _FAILED:
+        job.build_here()
+
+
+_FAILED = object()
+
+
+class _Job:
+    """A queued build, with the ``poll`` / ``wait`` / ``kill`` of :class:`subprocess.Popen`."""
+
+    def __init__(self, path: str, job: dict, lib: Path, log: Path, at_exit=None):
+        self.path, self.job, self.lib, self.log, self.returncode = path, job, lib, log, None
+        self.at_exit, self.server = at_exit, None
+
+    def to_at_exit(self) -> None:
+        """Rewrite the job file in its at-exit form (another name and flags), if it has one."""
+        if self.at_exit is None:
+            return
+        name, flags = self.at_exit
+        self.job.update(name=name, flags=list(flags))
+        with open(self.path, "w") as fh:
+            json.dump(self.job, fh)
+
+    def build_here(self) -> None:
+        """Build in the caller (the build process is gone)."""
+        try:
+            _build_here(lambda: _job_functions(self.job), Path(self.job["dir"]), self.job["name"],
+                        self.job["flags"], self.job["cc"])
+        except Exception:  # noqa: BLE001 - reported in the log
+            pass
+        finally:
+            Path(self.path).unlink(missing_ok=True)
+        self.returncode = 0 if self.lib.exists() else 1
 
     def poll(self):
         if self.returncode is None:
             if self.lib.exists():
                 self.returncode = 0
-            elif self.log.exists() or self.server.poll() is not None:
+            elif self.log.exists() or (self.server is not None and self.server is not _FAILED
+                                       and self.server.poll() is not None):
                 self.returncode = 0 if self.lib.exists() else 1
         return self.returncode
 
     def wait(self, timeout=None):
+        """Wait for the build (sending the queue now: a caller that waits wants it soon)."""
+        if self.server is None:
+            _dispatch()
         end = None if timeout is None else time.monotonic() + timeout
         while self.poll() is None:
             if end is not None and time.monotonic() > end:
@@ -275,7 +386,7 @@ class _Done:
         """Nothing to stop."""
 
 
-def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=None):
+def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=None, at_exit=None, soon=False):
     """Build ``functions`` into one library ``<cache>/<name>.so``.
 
     ``functions``: the CasADi Functions, or a callable that returns them;
@@ -283,12 +394,16 @@ def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=N
     in the build process, for functions that are costly to construct (the
     caller then needs ``functions`` only for ``idle=False``).
 
-    ``idle`` (a background build): the job is queued to the run's build
+    ``idle`` (a background build): the job is queued for the run's build
     process (module docstring) and the call returns at once; otherwise the
     code is generated and compiled here, at normal priority (for a caller
-    that waits).  Returns ``(process, library path, log path)``: ``process``
-    has ``poll()`` (None while pending, 0 when the library is there, else
-    non-zero with the reason in the log), ``wait(timeout)`` and ``kill()``.
+    that waits).  ``soon``: the job goes to the build process at once
+    instead of after the delay (a quick build that pays off within the
+    run).  ``at_exit``: ``(name, flags)`` of the build to make instead if
+    the job is still held back when the run ends.  Returns ``(process,
+    library path, log path)``: ``process`` has ``poll()`` (None while
+    pending, 0 when the library is there, else non-zero with the reason in
+    the log), ``wait(timeout)`` and ``kill()``.
     """
     d = cache_dir()
     d.mkdir(parents=True, exist_ok=True)
@@ -307,15 +422,9 @@ def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=N
         fd, path = tempfile.mkstemp(dir=d, prefix="job-", suffix=".json")
         with os.fdopen(fd, "w") as fh:
             json.dump(job, fh)
-        server = _server()
-        try:
-            server.stdin.write(path + "\n")
-            server.stdin.flush()
-        except OSError:  # the build process is gone: build here instead
-            os.unlink(path)
-            idle = False
-        else:
-            return _Job(server, lib, log), lib, log
+        j = _Job(path, job, lib, log, at_exit)
+        _enqueue(j, soon)
+        return j, lib, log
     if functions is None:
         functions = lambda: _job_functions({"recipe": recipe[0], "args": recipe[1]})  # noqa: E731
     try:

@@ -22,6 +22,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from .fastcall import FastCall
+
 __all__ = ["Problem"]
 
 
@@ -154,10 +156,14 @@ class Problem:
             p[sl] = np.asarray(val, dtype=float).reshape(-1)
         return p
 
+    @cached_property
+    def _fg_fast(self) -> FastCall:
+        return FastCall(self.fg)
+
     def evaluate(self, x, p) -> tuple[float, np.ndarray]:
         """Return ``(f, g)`` at x for parameters p as floats / numpy."""
-        f, g = self.fg(np.asarray(x, float), np.asarray(p, float))
-        return float(f), np.asarray(g, dtype=float).reshape(-1)
+        f, g = self._fg_fast(np.asarray(x, float).reshape(-1), np.asarray(p, float).reshape(-1))
+        return float(f[0]), g
 
     def margins_of(self, g) -> np.ndarray:
         """Signed margins of constraint values g, >= 0 when satisfied.

@@ -206,9 +206,6 @@ class Tracer:
         self.ray = ray_problem(model)
         self.chord = chord_problem(model)
         self.nearest = nearest_problem(model)
-        # Announced before the sample search, so that LFOPC's first compiled
-        # kernel is usually built by the time the first ray is solved.
-        self.solver.prepare((self.chord, self.ray) if method == "chord" else (self.ray,))
         self.names = model.constraint_names
         self.n_sub = 0
         self.n_fail = 0
@@ -229,6 +226,13 @@ class Tracer:
         slack = 1e-9 * max(1.0, self.L)
         self._reach_lo = np.array([leg.min for leg in model.legs]) - pn - slack
         self._reach_hi = np.array([leg.max for leg in model.legs]) + pn + slack
+        # The feasibility oracle's builds first (used by every sample search and
+        # check, whatever the solver; small, and started at once), then the
+        # solver's problems, announced before the sample search so that LFOPC's
+        # kernels are built after the build delay even if the run is long.
+        for b in self._BATCHES:
+            self._minmargin(b)
+        self.solver.prepare((self.chord, self.ray) if method == "chord" else (self.ray,))
         self.t0 = time.perf_counter()
 
     # ---------------------------------------------------------------- utils
@@ -280,9 +284,10 @@ class Tracer:
             u, w = self.m.symbols()
             mm = ca.mmin(self.m.margin_expr(u, w) / ca.DM(self._gscale))
             # The feasibility oracle is evaluated ~10^5 times per trace: compiled once, from the
-            # disk cache in later runs, and in this run as soon as the background build lands.
+            # disk cache in later runs, and in this run as soon as the background build lands
+            # (built at once, not after the delay: a small build that lands within a short run).
             f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
-                         swap=True)
+                         swap=True, soon=True)
             self._mm_cache[b] = f
         return f, b
 

@@ -1,12 +1,15 @@
 """Wall time of whole ``python -m casws.trace`` runs, LFOPC against IPOPT, warm and cold caches.
 
-Interleaved repeats of: both solvers with everything cached; LFOPC with its
-kernels removed from the cache (its first run on a machine); both with an
-empty cache (``$CASWS_CACHE`` pointed at a scratch folder).  Background
-builds are waited for between runs.  Prints median and range per case and
-writes JSON.
+Rounds of: both solvers with everything cached; LFOPC with its kernels
+removed from the cache (the cost of a structure LFOPC meets for the first time);
+both with an empty cache (``$CASWS_CACHE`` pointed at a scratch folder: the
+first run on a machine).  In each case the two solvers run back to back, in
+alternating order from round to round, and the paired differences LFOPC -
+IPOPT are reported with the medians: on a shared machine the noise between
+runs is larger than the difference.  Background builds (started when a run
+ends) are waited for between runs.  Prints and writes JSON.
 
-Usage: ``python scripts/bench_cli.py [--repeat 5] [--model models/haug_standard.yaml] [--out bench_cli.json]``
+Usage: ``python scripts/bench_cli.py [--repeat 15] [--model models/haug_standard.yaml] [--out bench_cli.json]``
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from statistics import median
 
 
 def run(solver, model, env, tmp):
@@ -30,11 +34,24 @@ def run(solver, model, env, tmp):
     return time.perf_counter() - t
 
 
+def _build_processes():
+    """PIDs of running casws build processes (``python -m casws.compiled --serve``)."""
+    pids = []
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            cmd = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"casws.compiled" in cmd and b"--serve" in cmd:
+            pids.append(int(d.name))
+    return pids
+
+
 def wait_builds(cache):
-    """Until no background build of casws is left in the cache folder."""
+    """Until the build processes a run left behind are done (their libraries are in the cache)."""
     t0 = time.time()
-    while time.time() - t0 < 300:
-        if not list(cache.glob("build-*")):
+    while time.time() - t0 < 600:
+        if not list(cache.glob("build-*")) and not list(cache.glob("job-*")) and not _build_processes():
             break
         time.sleep(0.5)
     time.sleep(1.0)
@@ -42,40 +59,55 @@ def wait_builds(cache):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--model", default=str(Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"))
     ap.add_argument("--out", default="bench_cli.json")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="casws-bench-"))
     cache = tmp / "cache"
     env = dict(os.environ, CASWS_CACHE=str(cache))
-    times = {}
+    times = {}                                   # case -> solver -> seconds, one per round
 
     def rec(case, solver):
-        times.setdefault(case, []).append(run(solver, args.model, env, tmp))
+        times.setdefault(case, {}).setdefault(solver, []).append(run(solver, args.model, env, tmp))
 
-    for solver in ("ipopt", "lfopc"):            # fill the cache
-        run(solver, args.model, env, tmp)
-        wait_builds(cache)
-    for _ in range(args.repeat):
-        rec("cached ipopt", "ipopt")
-        rec("cached lfopc", "lfopc")
-        for f in cache.glob("lfopc_*"):
-            f.unlink()
-        rec("lfopc kernels not cached, lfopc", "lfopc")
-        wait_builds(cache)
+    def refill():
         for solver in ("ipopt", "lfopc"):
-            shutil.rmtree(cache, ignore_errors=True)
-            rec(f"empty cache {solver}", solver)
-            wait_builds(cache)
-        for solver in ("ipopt", "lfopc"):        # refill for the next round
             run(solver, args.model, env, tmp)
             wait_builds(cache)
-    out = {}
-    for case, ts in times.items():
-        ts = sorted(ts)
-        out[case] = {"median": ts[len(ts) // 2], "min": ts[0], "max": ts[-1], "all": ts}
-        print(f"{case:36s} median {out[case]['median']:.2f} s  range {ts[0]:.2f}-{ts[-1]:.2f} s")
+
+    refill()
+    refill()                                     # a structure first compiled in the first run is there now
+    for i in range(args.repeat):
+        # The two solvers back to back in each case, in alternating order (ABBA), so that the
+        # machine's drift falls on both; the paired differences are what is compared.
+        order = ("ipopt", "lfopc") if i % 2 == 0 else ("lfopc", "ipopt")
+        for solver in order:
+            rec("everything cached", solver)
+        for f in cache.glob("lfopc_*"):
+            f.unlink()
+        rec("LFOPC kernels not cached", "lfopc")
+        wait_builds(cache)
+        for solver in order:
+            shutil.rmtree(cache, ignore_errors=True)
+            rec("empty cache", solver)
+            wait_builds(cache)
+        refill()
+    out = {"repeat": args.repeat, "model": args.model, "cases": {}, "paired": {}}
+    for case, by in times.items():
+        for solver, ts in by.items():
+            st = sorted(ts)
+            out["cases"][f"{case}, {solver}"] = {"median": median(ts), "min": st[0], "max": st[-1], "all": ts}
+            print(f"{case + ', ' + solver:34s} median {median(ts):.2f} s  range {st[0]:.2f}-{st[-1]:.2f} s")
+    pairs = {"everything cached": ("everything cached", "everything cached"),
+             "empty cache": ("empty cache", "empty cache"),
+             "LFOPC kernels not cached vs IPOPT cached": ("LFOPC kernels not cached", "everything cached")}
+    for name, (cl, ci) in pairs.items():
+        d = [a - b for a, b in zip(times[cl]["lfopc"], times[ci]["ipopt"])]
+        faster = sum(x < 0 for x in d)
+        out["paired"][name] = {"median_lfopc_minus_ipopt": median(d), "lfopc_faster": faster, "rounds": len(d),
+                               "all": d}
+        print(f"paired, {name}: LFOPC - IPOPT median {median(d):+.3f} s, LFOPC faster in {faster}/{len(d)} rounds")
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

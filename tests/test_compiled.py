@@ -68,3 +68,62 @@ def test_swapping_moves_to_the_library_when_it_lands(monkeypatch, tmp_path):
     assert np.max(np.abs(y - y0)) <= 1e-15
     # a later run finds it cached: the library at once
     assert not isinstance(comp.compiled(f, swap=True), comp.Swapping)
+
+
+@pytest.fixture
+def fresh_queue(monkeypatch, tmp_path):
+    """The build queue of casws.compiled as in a new run (no build process, no timer), cache in tmp_path."""
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    monkeypatch.setattr(comp, "_SERVER", None)
+    monkeypatch.setattr(comp, "_TIMER", None)
+    monkeypatch.setattr(comp, "_QUEUED", [])
+    monkeypatch.setattr(comp, "_PID", None)
+    return tmp_path
+
+
+def test_builds_are_held_back_for_the_delay_and_sent_when_waited_for(monkeypatch, fresh_queue):
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
+    f = _fn("sq_delay")
+    job, lib, _ = comp.start_build([f], "fn_test_delay", ("-O0",))
+    comp.time.sleep(0.3)
+    assert comp._SERVER is None and job.server is None and job.poll() is None   # held back: no gcc yet
+    assert len(comp._QUEUED) == 1
+    assert job.wait(timeout=120) == 0 and lib.exists()                         # waiting sends it now
+    assert comp._SERVER is not None and comp._QUEUED == []
+    comp._SERVER.stdin.close()                                                # let that build process end
+
+
+def test_builds_start_after_the_delay_without_a_wait(monkeypatch, fresh_queue):
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_BUILD_DELAY", "0.2")
+    job, lib, _ = comp.start_build([_fn("sq_timer")], "fn_test_timer", ("-O0",))
+    for _ in range(12000):
+        if lib.exists():
+            break
+        comp.time.sleep(0.01)
+    assert lib.exists() and job.server is comp._SERVER is not None
+    comp._SERVER.stdin.close()
+
+
+def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
+    """A short run's queued builds go to the build process when it exits, in their at-exit form."""
+    _needs_compiler()
+    code = (
+        "import casadi as ca\n"
+        "from casws import compiled as c\n"
+        "x = ca.SX.sym('x', 2)\n"
+        "f = ca.Function('sq_exit', [x], [x[0] * x[1] + 1])\n"
+        "c.start_build([f], 'fn_test_quick', ('-O0',), at_exit=('fn_test_final', ('-O1',)))\n"
+        "assert c._SERVER is None\n"                  # nothing started while the run ran
+    )
+    env = dict(os.environ, CASWS_CACHE=str(tmp_path), CASWS_BUILD_DELAY="600")
+    comp.subprocess.run([comp.sys.executable, "-c", code], env=env, check=True, timeout=120)
+    lib = tmp_path / "fn_test_final.so"
+    for _ in range(12000):
+        if lib.exists():
+            break
+        comp.time.sleep(0.01)
+    assert lib.exists() and not (tmp_path / "fn_test_quick.so").exists()
+    g = ca.external("sq_exit", str(lib))
+    assert float(g(np.array([2.0, -3.5]))) == -6.0

@@ -134,6 +134,7 @@ import numpy as np
 
 from .base import RawResult, Solver, register
 from ..compiled import cache_dir, compiler, start_build
+from ..fastcall import FastCall
 from ..nlp import Problem
 
 __all__ = ["LfopcSolver", "cache_dir"]
@@ -501,6 +502,19 @@ def _step_parts(L: _Layout):
 # --------------------------------------------------------------------------
 # Per problem structure: penalty, step, folds, polish data.
 # --------------------------------------------------------------------------
+def _multipliers(A, b):
+    """Least-squares ``lam`` of ``A lam = b`` (A: n x k): a solve when A is square and far from
+    singular (|det A| over the product of its column norms, Hadamard's ratio, above 1e-8), else
+    ``lstsq`` (its SVD costs several times the solve of the common square case)."""
+    if A.shape[1] == 0:
+        return np.zeros(0)
+    if A.shape[0] == A.shape[1]:
+        cn = np.prod(np.sqrt(np.einsum("ij,ij->j", A, A)))
+        if cn > 0 and abs(np.linalg.det(A)) > 1e-8 * cn:
+            return np.linalg.solve(A, b)
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
 class _LazyFolds(dict):
     """Chunk size -> fold, each built when first asked for."""
 
@@ -551,6 +565,7 @@ class _Kernel:
         # What a build process needs to make the same functions (:meth:`recipe`).
         self._src = ((x, p, f, g), problem.lbx, problem.ubx, problem.lbg, problem.ubg, tuple(problem.names))
         self._folds = self._polish_fn = self._kkt = self._kkt_gn = None
+        self._fast = {}                # chunk -> FastCall of its fold
         self.cse = False
         self.regime = "casadi"
         self.compile_error = ""
@@ -780,6 +795,28 @@ class _Kernel:
         self._polish_fn = fs["lfopc_gn"]
         self.regime = "compiled"
 
+    @cached_property
+    def q_template(self):
+        """The parameter vector q with its per-row blocks filled in (theta and options zero)."""
+        L, lo, hi, is_eq = self.L, self.lo, self.hi, self.is_eq
+        fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+        q = np.zeros(L.nq)
+        q[L.qsl("wlo")] = ~is_eq & fin_lo
+        q[L.qsl("whi")] = ~is_eq & fin_hi
+        q[L.qsl("weq")] = is_eq
+        q[L.qsl("lo")] = np.where(fin_lo, lo, 0.0)
+        q[L.qsl("hi")] = np.where(fin_hi, hi, 0.0)
+        q[L.qsl("teq")] = np.where(is_eq, lo, 0.0)
+        return q
+
+    def fast_fold(self, c):
+        """:attr:`folds` ``[c]`` called on numpy arrays through its buffer (:class:`FastCall`)."""
+        F = self.folds[c]
+        fc = self._fast.get(c)
+        if fc is None or fc.f is not F:
+            fc = self._fast[c] = FastCall(F)
+        return fc
+
     def chunk_for(self, expected):
         """The smallest chunk that covers the expected number of steps."""
         for c in self.CHUNKS:
@@ -905,9 +942,12 @@ def _start_compile(kernel: _Kernel, flags=_FLAGS, idle=True):
     with _LIB_LOCK:
         if key in _LIB_CACHE:
             return _LIB_CACHE[key]
+        # A quick first build still queued when the run ends is pointless: the
+        # build process then makes the optimized one for later runs instead.
+        at_exit = (f"lfopc_{kernel.key(_FLAGS)}", _FLAGS) if tuple(flags) != _FLAGS else None
         try:
             proc, lib, log = start_build(lambda: kernel.functions().values(), f"lfopc_{key}", flags,
-                                         idle=idle, recipe=kernel.recipe())
+                                         idle=idle, recipe=kernel.recipe(), at_exit=at_exit)
         except Exception as exc:  # compilation is an optimisation: fall back, never fail
             kernel.compile_error = f"{type(exc).__name__}: {exc}"
             return None
@@ -1162,18 +1202,16 @@ class LfopcSolver(Solver):
                 S = np.asarray(_lfopc_step(_NPOps, L, S, q, pen), float)
             out = np.asarray(k.polish_fn(S, q)).reshape(-1)
             return out[:ns], out[ns:]
-        Sd, qd = ca.DM(S), ca.DM(q)
-        F = k.folds[k.chunk_for(expected)]
+        F = k.fast_fold(k.chunk_for(expected))
         while True:
-            out = F(Sd, qd)
-            if float(out[idone]):
+            out = F(S, q)[0]
+            if out[idone]:
                 break
             # Not done yet: go on in the largest chunk; in the VM, where a call
             # costs little next to its steps, in chunks of 512 (a fold of 2048
             # steps takes ~10 ms to build).
-            F = k.folds[k.CHUNKS[-1] if k.regime == "compiled" else 512]
-            Sd = out[0:ns]
-        out = out.full().reshape(-1)
+            F = k.fast_fold(k.CHUNKS[-1] if k.regime == "compiled" else 512)
+            S = out[0:ns]
         return out[:ns], out[ns:]
 
     # ------------------------------------------------------------ solve
@@ -1185,17 +1223,8 @@ class LfopcSolver(Solver):
         regime = "python" if self.regime == "python" else k.regime
         L = k.L
         delta = self._default_delta(problem, p) if o["delta"] is None else float(o["delta"])
-        lo, hi, is_eq = k.lo, k.hi, k.is_eq
-        fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
-        ineq = ~is_eq
-        q = np.zeros(L.nq)
+        q = k.q_template.copy()
         q[L.qsl("theta")] = p
-        q[L.qsl("wlo")] = ineq & fin_lo
-        q[L.qsl("whi")] = ineq & fin_hi
-        q[L.qsl("weq")] = is_eq
-        q[L.qsl("lo")] = np.where(fin_lo, lo, 0.0)
-        q[L.qsl("hi")] = np.where(fin_hi, hi, 0.0)
-        q[L.qsl("teq")] = np.where(is_eq, lo, 0.0)
         q[L.qsl("opts")] = [delta, o["eps_g"], o["eps_x"], o["max_iter"], o["m"], o["delta1"],
                             o["mu0"], o["mu1"], 1.0 if o["phase2_unpinned"] == "keep_f" else 0.0]
         dt = k.last_dt if (o["warm_dt"] and k.last_dt) else o["dt0"]
@@ -1295,20 +1324,20 @@ class LfopcSolver(Solver):
         lo, hi, is_eq = k.lo, k.hi, k.is_eq
         A = is_eq | act_lo | act_hi
         idx = np.flatnonzero(A)
-        if not all(np.all(np.isfinite(v)) for v in (x, G, gf, J)):
+        if not (np.isfinite(x).all() and np.isfinite(G).all() and np.isfinite(gf).all() and np.isfinite(J).all()):
             # e.g. a singular KKT system where the active set leaves a direction free
             # (redundant orientation, chapter 5): let the caller fall back
             return False, {"failed": "non-finite polish", "pinned": len(idx) >= k.L.n}
         tgt = np.where(act_lo, lo, np.where(act_hi, hi, lo))
         c = G[idx] - tgt[idx]
         cmax = float(np.max(np.abs(c), initial=0.0))
-        lam_a = np.linalg.lstsq(J[idx].T, -gf, rcond=None)[0] if len(idx) else np.zeros(0)
+        lam_a = _multipliers(J[idx].T, -gf)
         stat = float(np.linalg.norm(gf + J[idx].T @ lam_a))
         step = float(np.linalg.norm(x - x_lf))
         rec = {"iterations": 2 if len(idx) >= k.L.n else AL_ITER, "pinned": len(idx) >= k.L.n,
                "active": tuple(k.names[j] for j in idx if not is_eq[j]),
                "step": step, "stationarity": stat, "residual": cmax}
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(G)) and cmax <= 1e-12 and step <= radius):
+        if not (cmax <= 1e-12 and step <= radius):             # x and G are finite (checked above)
             rec["failed"] = "residual or step"
             return False, rec
         if stationarity and not stat <= 1e-8 * (1.0 + float(np.linalg.norm(gf))):
@@ -1469,7 +1498,7 @@ class LfopcSolver(Solver):
         gf, G, J, _ = self._kkt_eval(k, x, pd)
         c = G[idx] - tgt[idx]
         cmax = float(np.max(np.abs(c), initial=0.0))
-        lam_a = np.linalg.lstsq(J[idx].T, -gf, rcond=None)[0] if len(idx) else np.zeros(0)
+        lam_a = _multipliers(J[idx].T, -gf)
         stat = float(np.linalg.norm(gf + J[idx].T @ lam_a))
         rec.update(residual=cmax, stationarity=stat)
         scale_g = 1.0 + float(np.linalg.norm(gf))
