@@ -54,6 +54,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .fastcall import FastCall
+
 __all__ = ["cache_dir", "compiler", "compiled", "start_build"]
 
 FLAGS = ("-O2",)
@@ -121,7 +123,8 @@ def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
 
 
 class Swapping:
-    """``f`` until its library appears in the cache, then the library (same call signature).
+    """``f`` until its library appears in the cache, then the library, called on numpy arrays
+    (:class:`casws.fastcall.FastCall`: returns the list of outputs as 1-D numpy arrays).
 
     Looks for the library every :attr:`EVERY` calls (a ``stat``), so that a
     long run profits from a build that lands while it runs.
@@ -131,6 +134,7 @@ class Swapping:
 
     def __init__(self, f: ca.Function, lib: Path):
         self.f, self.lib, self._n, self._done = f, lib, 0, False
+        self._call = FastCall(f)
 
     def __call__(self, *args):
         if not self._done:
@@ -138,10 +142,11 @@ class Swapping:
             if self._n % self.EVERY == 1 and self.lib.exists():
                 try:
                     self.f = ca.external(self.f.name(), str(self.lib))
+                    self._call = FastCall(self.f)
                 except Exception:  # a damaged library: keep the VM
                     pass
                 self._done = True
-        return self.f(*args)
+        return self._call(*args)
 
 
 def _set_idle():

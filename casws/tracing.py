@@ -46,7 +46,8 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from .compiled import compiled
+from .compiled import Swapping, compiled
+from .fastcall import FastCall
 from .model import Manipulator, load_model
 from .problems import (bifurcation_family, bifurcation_weights, chord_problem, nearest_problem, pi_point_problem,
                        radiating_problem, ray_problem)
@@ -288,6 +289,8 @@ class Tracer:
             # (built at once, not after the delay: a small build that lands within a short run).
             f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
                          swap=True, soon=True)
+            if not isinstance(f, Swapping):
+                f = FastCall(f)              # numpy in and out without conversions (Swapping does the same)
             self._mm_cache[b] = f
         return f, b
 
@@ -314,7 +317,7 @@ class Tracer:
             Wb = np.zeros((self.m.nw, B))
             if self.m.has_w:
                 Wb[0, :n] = W[idx]
-            out[idx] = np.asarray(f(Ub, Wb)).reshape(-1)[:n]
+            out[idx] = f(Ub, Wb)[0][:n]
             k += B
         return out
 
