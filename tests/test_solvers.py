@@ -189,6 +189,27 @@ def test_prepare_builds_at_O0_first_then_O1(monkeypatch, tmp_path, nlp_suite):
     assert lfopc_mod._find(k2)[1] == ("-O1",)
 
 
+def test_no_background_compile_waits_for_the_O1_library_even_with_a_quick_build_queued(
+        monkeypatch, tmp_path, nlp_suite):
+    """``background_compile=False`` means compiled -O1 code from the first solve: a -O0 build that
+    another solver queued (held back, build delay) is not taken for it."""
+    if not _can_compile():
+        pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
+    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    case = nlp_suite["hs21"]
+    s = get_solver("lfopc")
+    s.prepare([case.problem])
+    assert s._entry(case.problem).pending.flags == ("-O0",)
+    s2 = get_solver("lfopc", background_compile=False)
+    r = s2.solve(case.problem, case.x0)
+    assert r.success and r.info["regime"] == "compiled"
+    k2 = s2._entry(case.problem)
+    assert k2.pending is None and lfopc_mod._find(k2)[1] == ("-O1",)
+    assert np.max(np.abs(r.x - case.x_star)) <= case.tol_x
+
+
 def test_delta_option_per_solver_call_and_problem(nlp_suite):
     case = nlp_suite["hs7"]
     s = get_solver("lfopc", delta=0.2)

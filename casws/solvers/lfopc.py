@@ -1103,7 +1103,10 @@ class LfopcSolver(Solver):
         k.pending, k.solves, k.prepared = None, 0, False
         if self.regime in ("auto", "compiled"):
             r, flags = _find(k)
-            if r is None and not k.compile_error and (self.regime == "compiled" or not self.background_compile):
+            # Regime "compiled" or no background builds: the -O1 library, now (a quick -O0
+            # one, or one still queued by another solver in this process, does not do).
+            if ((self.regime == "compiled" or not self.background_compile) and not k.compile_error
+                    and (not isinstance(r, Path) or tuple(flags) != _FLAGS)):
                 r, flags = _compile_kernel(k), _FLAGS
             self._take(k, r, flags)
         self._kernels[id(problem)] = (weakref.ref(problem), k)
