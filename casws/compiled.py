@@ -10,24 +10,28 @@ gcc and the next run is fast.  ``CASWS_NO_COMPILE=1`` or a missing
 compiler: the Function is always returned as it is.
 
 Background builds run in one build process per run (``python -m
-casws.compiled --serve``), started a few seconds (``CASWS_BUILD_DELAY``,
-default 3) after the first request, or when the run ends if that is sooner: a short run (a
-``python -m casws.trace`` of a small model) never shares the machine with
-gcc, and its builds are there for the next run; a long run gets its libraries
-while it runs.  A job still queued when the run ends is sent in its
-*at-exit* form when it has one (for LFOPC's kernels: the optimized build for
-later runs instead of the quick ``-O0`` one meant to land within the run).
-The build process is a fresh interpreter (spawned, not forked, so that the run neither copies its memory nor pays the
-copy-on-write faults of a forked child).  It runs in its own session at idle
-priority (the scheduling group's nice value 19 and ``SCHED_IDLE``, else
-``nice 19``), so that it only uses CPU time the run leaves unused; it takes
-the jobs in the order they were queued, one at a time (the first one lands
-soonest), rebuilds each job's functions from their serialized form (or from a
-*recipe*: a module function and JSON arguments, for functions that are costly
-to construct), C-generates them, compiles them and moves the library into
-the cache.  When the run ends first, the build process finishes its queue
-and then exits, so the libraries are there for the next run.  A build that
-is waited for (``idle=False``) runs in the caller at normal priority.
+casws.compiled --serve``).  A build is held back until a few seconds
+(``CASWS_BUILD_DELAY``, default 3) after the first held-back request, or
+until the run ends if that is sooner: a short run (a ``python -m
+casws.trace`` of a small model) never shares the machine with gcc, and its
+builds are there for the next run; a long run gets its libraries while it
+runs.  A small build that pays off within a short run (``soon=True``, the
+tracer's feasibility oracle) is sent at once.  A job still held back when
+the run ends is sent in its *at-exit* form when it has one (for LFOPC's
+kernels: the optimized build for later runs instead of the quick ``-O0``
+one meant to land within the run).  The build process is a fresh
+interpreter (spawned, not forked, so that the run neither copies its memory
+nor pays the copy-on-write faults of a forked child).  It runs in its own
+session at idle priority (the scheduling group's nice value 19 and
+``SCHED_IDLE``, else ``nice 19``), so that it only uses CPU time the run
+leaves unused; it takes the jobs in the order they were sent, one at a time
+(the first one lands soonest), rebuilds each job's functions from their
+serialized form (or from a *recipe*: a module function and JSON arguments,
+for functions that are costly to construct), C-generates them, compiles
+them and moves the library into the cache.  When the run ends first, the
+build process finishes its queue and then exits, so the libraries are there
+for the next run.  A build that is waited for (``idle=False``) runs in the
+caller at normal priority, and waiting for a held-back job sends it at once.
 
 The cache is ``$CASWS_CACHE`` if set, else ``$XDG_CACHE_HOME/casws`` or
 ``~/.cache/casws``; entries are keyed by a hash of the serialized Function
@@ -64,7 +68,7 @@ _LOCK = threading.Lock()
 _SERVER = None                 # the build process of this run (subprocess.Popen)
 _QLOCK = threading.Lock()      # guards the queue below and the start of _SERVER
 _QUEUED: list = []             # jobs (_Job) not yet sent to the build process
-_TIMER = None                  # sends them BUILD_DELAY s after the first one
+_TIMER = None                  # sends them _build_delay() s after the first one
 _PID = None                    # the process the queue belongs to (a forked child starts its own)
 
 

@@ -34,17 +34,18 @@ set and objective scale live in the state, so one function runs phases 0,
   background, started once a problem has been solved ``COMPILE_AFTER`` (16)
   times (structures solved only a few times are never compiled); until it
   is done (about a second per problem structure, once per machine) the same
-  functions run in CasADi's virtual machine, regime ``"casadi"`` (~5 us per
+  functions run in CasADi's virtual machine, regime ``"casadi"`` (~7 us per
   iteration).  The build is queued to the run's build process
   (:func:`casws.compiled.start_build`: a fresh interpreter at idle priority,
-  so that the run is not slowed by it, which rebuilds the kernel's functions
-  from the serialized problem, :meth:`_Kernel.recipe`, generates the C code,
-  runs the compiler and moves the library into the cache; a run which ends
-  first still leaves it for the next run).
-  That first build is at ``-O0`` (~3x faster to compile, so that it is
-  usually ready within the run that started it, especially when the tracer
-  announces its problems with :meth:`LfopcSolver.prepare` before its sample
-  search); once it is loaded, an ``-O1`` build follows for later runs.
+  which rebuilds the kernel's functions from the serialized problem,
+  :meth:`_Kernel.recipe`, generates the C code, runs the compiler and moves
+  the library into the cache).  It is held back for the first seconds of
+  the run, so that a short run does not share the machine with gcc; a run
+  which ends first leaves it to the build process for the next run, at
+  ``-O1``.  In a longer run the first build is at ``-O0`` (~3x faster to
+  compile, so that it lands soon; the tracer announces its problems with
+  :meth:`LfopcSolver.prepare` before its sample search); once it is loaded,
+  an ``-O1`` build follows for later runs.
   The SX step is built once per layout (n, npar, mg) around a symbolic call
   of the penalty (:func:`_step_parts`); the compiled code also gets common
   subexpression elimination (``ca.cse``, the same values).
@@ -1066,14 +1067,17 @@ class LfopcSolver(Solver):
 
         A library in the cache (memory or disk) is loaded at once.  Otherwise,
         in regime "auto" with ``background_compile``, the problem runs in the
-        CasADi VM, and compilation starts in the background once the problem
-        has been solved ``COMPILE_AFTER`` times, or at once after
-        :meth:`prepare` (a structure solved only a few times, such as a
-        bifurcation least squares, is not worth a compiler run); the compiled
-        functions are swapped in when ready.  That first build is at
-        ``-O0`` (:data:`_FLAGS_FIRST`), so that it is ready within the run;
-        the ``-O1`` build for later runs follows it.  Regime "compiled" (or
-        ``background_compile=False``) compiles at ``-O1`` at once and waits.
+        CasADi VM, and a background build is queued once the problem has been
+        solved ``COMPILE_AFTER`` times, or at once after :meth:`prepare` (a
+        structure solved only a few times, such as a bifurcation least
+        squares, is not worth a compiler run); the compiled functions are
+        swapped in when ready.  That first build is at ``-O0``
+        (:data:`_FLAGS_FIRST`), so that it is ready soon; the ``-O1`` build
+        for later runs follows it.  Queued builds are held back until the run
+        has gone on for a few seconds (:mod:`casws.compiled`); one still held
+        back when the run ends is made at ``-O1`` directly.  Regime
+        "compiled" (or ``background_compile=False``) compiles at ``-O1`` at
+        once and waits.
         """
         k = self._entry(problem)
         k.solves += 1
@@ -1083,12 +1087,12 @@ class LfopcSolver(Solver):
     def prepare(self, problems) -> None:
         """Say that ``problems`` will be solved many times (a trace's ray and chord problems).
 
-        In regime "auto" their compilation starts now, in the background,
-        instead of after ``COMPILE_AFTER`` solves: the first build (at
-        ``-O0``, :data:`_FLAGS_FIRST`) then runs while the caller does other
-        work (the tracer's sample search) and is usually ready by the first
-        solve.  Costs one queued job per structure; does nothing when the library is
-        cached.
+        In regime "auto" their builds are queued now instead of after
+        ``COMPILE_AFTER`` solves: the first one (at ``-O0``,
+        :data:`_FLAGS_FIRST`) starts when the build delay is over (a few
+        seconds into the run, :mod:`casws.compiled`), or is made at ``-O1``
+        for the next run if this one ends first.  Costs one queued job per
+        structure; does nothing when the library is cached.
         """
         for problem in problems:
             k = self._entry(problem)
