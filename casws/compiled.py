@@ -10,13 +10,14 @@ gcc and the next run is fast.  ``CASWS_NO_COMPILE=1`` or a missing
 compiler: the Function is always returned as it is.
 
 Background builds run in one build process per run (``python -m
-casws.compiled --serve``).  A build is held back until a few seconds
-(``CASWS_BUILD_DELAY``, default 3) after the first held-back request, or
-until the run ends if that is sooner: a short run (a ``python -m
-casws.trace`` of a small model) never shares the machine with gcc, and its
-builds are there for the next run; a long run gets its libraries while it
-runs.  A small build that pays off within a short run (``soon=True``, the
-tracer's feasibility oracle) is sent at once.  A job still held back when
+casws.compiled --serve``).  A build is held back until the process's
+first held-back request is a few seconds old (``CASWS_BUILD_DELAY``, default
+3; later requests then go at once), or until the run ends if that is
+sooner: a short run (a ``python -m casws.trace`` of a small model) does not
+share the machine with the large builds (LFOPC's kernels), and they are
+there for the next run; a long run gets its libraries while it runs.  A
+small build that pays off within a short run (``soon=True``, the tracer's
+feasibility oracle, a fraction of a second of gcc) is sent at once.  A job still held back when
 the run ends is sent in its *at-exit* form when it has one (for LFOPC's
 kernels: the optimized build for later runs instead of the quick ``-O0``
 one meant to land within the run).  The build process is a fresh
@@ -68,12 +69,13 @@ _LOCK = threading.Lock()
 _SERVER = None                 # the build process of this run (subprocess.Popen)
 _QLOCK = threading.Lock()      # guards the queue below and the start of _SERVER
 _QUEUED: list = []             # jobs (_Job) not yet sent to the build process
-_TIMER = None                  # sends them _build_delay() s after the first one
+_TIMER = None                  # sends them _build_delay() s after _FIRST
 _PID = None                    # the process the queue belongs to (a forked child starts its own)
+_FIRST = None                  # time.monotonic() of this process's first held-back job
 
 
 def _build_delay() -> float:
-    """Seconds from the first queued build to the start of the build process (``CASWS_BUILD_DELAY``)."""
+    """Seconds a process holds its builds back, from its first queued one (``CASWS_BUILD_DELAY``)."""
     try:
         return max(0.0, float(os.environ.get("CASWS_BUILD_DELAY", "3")))
     except ValueError:
@@ -101,19 +103,22 @@ def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
     """The compiled version of ``f`` if it is in the cache, else ``f`` (and a build is queued).
 
     The returned Function has the same name, inputs and outputs as ``f``.
-    ``swap=True``: when the library is not cached yet, a callable
-    (:class:`Swapping`) that evaluates ``f`` until the background build has
-    landed and the library from then on, instead of ``f`` for the whole run.
-    ``soon``: build now rather than after the delay (:func:`start_build`).
+    ``swap=True``: instead, a callable on numpy arrays that returns the list
+    of outputs as 1-D arrays (:class:`casws.fastcall.FastCall`), whatever is
+    cached: when the library is not cached yet, a :class:`Swapping` that
+    evaluates ``f`` until the background build has landed and the library
+    from then on.  ``soon``: build now rather than after the delay
+    (:func:`start_build`).
     """
     if os.environ.get("CASWS_NO_COMPILE") or compiler() is None:
-        return f
+        return FastCall(f) if swap else f
     key = hashlib.sha1((f.serialize() + " ".join(flags)).encode()).hexdigest()[:20]
     name = f"fn_{f.name()}_{key}"
     lib = cache_dir() / f"{name}.so"
     if lib.exists():
         try:
-            return ca.external(f.name(), str(lib))
+            g = ca.external(f.name(), str(lib))
+            return FastCall(g) if swap else g
         except Exception:  # a damaged library: rebuild it
             lib.unlink(missing_ok=True)
     with _LOCK:
@@ -122,7 +127,7 @@ def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
             try:
                 start_build([f], name, flags, soon=soon)
             except Exception:  # compilation is an optimisation only
-                return f
+                return FastCall(f) if swap else f
     return Swapping(f, lib) if swap else f
 
 
@@ -263,16 +268,22 @@ def _server():
 
 
 def _send(jobs, at_exit=False) -> None:
-    """Send ``jobs`` to the build process (starting it; call with ``_QLOCK`` held)."""
-    server = _server()
+    """Send ``jobs`` to the build process (starting it; call with ``_QLOCK`` held).  A job that
+    cannot be sent (the process cannot be started, or is gone) is marked ``_FAILED``."""
+    try:
+        server = _server()
+    except OSError:
+        server = None
     for job in jobs:
-        if at_exit:
-            job.to_at_exit()
         try:
+            if server is None:
+                raise OSError("no build process")
+            if at_exit:
+                job.to_at_exit()
             server.stdin.write(job.path + "\n")
             server.stdin.flush()
             job.server = server
-        except OSError:
+        except (OSError, ValueError):          # ValueError: write to a closed pipe
             job.server = _FAILED
 
 
@@ -306,23 +317,41 @@ atexit.register(_at_exit)
 
 
 def _enqueue(job, soon=False) -> None:
-    """Send ``job`` now (``soon``), or hold it back until :func:`_build_delay` seconds after the
-    first held-back job, or until the run ends."""
-    global _TIMER, _PID, _SERVER
+    """Send ``job`` now (``soon``, or when the first held-back job of this process is older
+    than :func:`_build_delay` seconds), else hold it back until then or until the run ends."""
+    global _TIMER, _PID, _FIRST
     with _QLOCK:
-        if _PID != os.getpid():           # a forked child: none of the parent's queue or timer is ours
-            _PID, _TIMER, _SERVER = os.getpid(), None, None
-            _QUEUED.clear()
-        if soon:
+        if _PID != os.getpid():           # first use, or a forked child without register_at_fork
+            _reset_in_child(locks=False)
+        now = time.monotonic()
+        if _FIRST is None:
+            _FIRST = now
+        wait = _build_delay() - (now - _FIRST)
+        if soon or wait <= 0:
             _send([job])
         else:
             _QUEUED.append(job)
             if _TIMER is None:
-                _TIMER = threading.Timer(_build_delay(), _dispatch)
+                _TIMER = threading.Timer(wait, _dispatch)
                 _TIMER.daemon = True
                 _TIMER.start()
     if job.server is _FAILED:
         job.build_here()
+
+
+def _reset_in_child(locks=True) -> None:
+    """A forked child: new locks (a thread of the parent may have held one at the fork), and
+    none of the parent's queue, timer or build process."""
+    global _LOCK, _QLOCK, _TIMER, _SERVER, _PID, _FIRST
+    if locks:
+        _LOCK, _QLOCK = threading.Lock(), threading.Lock()
+    _QUEUED.clear()
+    _TIMER = _SERVER = _FIRST = None
+    _PID = os.getpid()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_reset_in_child)
 
 
 _FAILED = object()

@@ -46,8 +46,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from .compiled import Swapping, compiled
-from .fastcall import FastCall
+from .compiled import compiled
 from .model import Manipulator, load_model
 from .problems import (bifurcation_family, bifurcation_weights, chord_problem, nearest_problem, pi_point_problem,
                        radiating_problem, ray_problem)
@@ -287,10 +286,9 @@ class Tracer:
             # The feasibility oracle is evaluated ~10^5 times per trace: compiled once, from the
             # disk cache in later runs, and in this run as soon as the background build lands
             # (built at once, not after the delay: a small build that lands within a short run).
+            # (swap=True: called on numpy arrays through the Function's buffer, casws.fastcall.)
             f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
                          swap=True, soon=True)
-            if not isinstance(f, Swapping):
-                f = FastCall(f)              # numpy in and out without conversions (Swapping does the same)
             self._mm_cache[b] = f
         return f, b
 

@@ -273,3 +273,27 @@ def grid_class():
 # ============================================================================
 # END workspace-class fixtures
 # ============================================================================
+
+
+# ============================================================================
+# BEGIN build-queue fixture (tests/test_compiled.py, tests/test_solvers.py)
+# ============================================================================
+
+@pytest.fixture
+def fresh_queue(monkeypatch, tmp_path):
+    """casws.compiled's build queue as in a new process (no build process, no timer, nothing
+    held back), with the cache in ``tmp_path``; restored afterwards."""
+    from casws import compiled as comp
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    monkeypatch.setattr(comp, "_SERVER", None)
+    monkeypatch.setattr(comp, "_TIMER", None)
+    monkeypatch.setattr(comp, "_QUEUED", [])
+    monkeypatch.setattr(comp, "_PID", None)
+    monkeypatch.setattr(comp, "_FIRST", None)
+    yield tmp_path
+    if comp._TIMER is not None:            # a test that left a job held back: drop it
+        comp._TIMER.cancel()
+
+# ============================================================================
+# END build-queue fixture
+# ============================================================================

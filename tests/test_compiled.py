@@ -70,17 +70,6 @@ def test_swapping_moves_to_the_library_when_it_lands(monkeypatch, tmp_path):
     assert not isinstance(comp.compiled(f, swap=True), comp.Swapping)
 
 
-@pytest.fixture
-def fresh_queue(monkeypatch, tmp_path):
-    """The build queue of casws.compiled as in a new run (no build process, no timer), cache in tmp_path."""
-    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
-    monkeypatch.setattr(comp, "_SERVER", None)
-    monkeypatch.setattr(comp, "_TIMER", None)
-    monkeypatch.setattr(comp, "_QUEUED", [])
-    monkeypatch.setattr(comp, "_PID", None)
-    return tmp_path
-
-
 def test_builds_are_held_back_for_the_delay_and_sent_when_waited_for(monkeypatch, fresh_queue):
     _needs_compiler()
     monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
@@ -103,6 +92,10 @@ def test_builds_start_after_the_delay_without_a_wait(monkeypatch, fresh_queue):
             break
         comp.time.sleep(0.01)
     assert lib.exists() and job.server is comp._SERVER is not None
+    # The process's first held-back job is older than the delay now: a new one goes at once.
+    job2, _, _ = comp.start_build([_fn("sq_late")], "fn_test_late", ("-O0",))
+    assert job2.server is comp._SERVER and comp._QUEUED == [] and comp._TIMER is None
+    assert job2.wait(timeout=120) == 0
     comp._SERVER.stdin.close()
 
 

@@ -190,12 +190,11 @@ def test_prepare_builds_at_O0_first_then_O1(monkeypatch, tmp_path, nlp_suite):
 
 
 def test_no_background_compile_waits_for_the_O1_library_even_with_a_quick_build_queued(
-        monkeypatch, tmp_path, nlp_suite):
+        monkeypatch, fresh_queue, nlp_suite):
     """``background_compile=False`` means compiled -O1 code from the first solve: a -O0 build that
     another solver queued (held back, build delay) is not taken for it."""
     if not _can_compile():
         pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
-    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
     monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
     monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
     case = nlp_suite["hs21"]
@@ -350,3 +349,18 @@ def test_python_polish_matches_the_compiled_one(name, nlp_suite, monkeypatch):
     assert "method" not in slow.info["polish"]["rounds"][-1]
     assert np.max(np.abs(fast.x - slow.x)) <= 1e-10
     assert np.max(np.abs(slow.x - case.x_star)) <= case.tol_x
+
+
+def test_multipliers_solve_only_well_conditioned_square_systems():
+    """The square-solve shortcut of _verify gives lstsq's answer, also for a degenerate
+    constraint gradient (a column ~0, where a plain solve would give a huge multiplier)."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        A, b = rng.normal(size=(3, 3)), rng.normal(size=3)
+        assert np.allclose(lfopc_mod._multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-9, atol=1e-12)
+    A, b = np.diag([1.0, 1e-17]), np.array([1.0, 1.0])
+    lam = lfopc_mod._multipliers(A, b)
+    assert np.allclose(lam, np.linalg.lstsq(A, b, rcond=None)[0]) and abs(lam[1]) < 1.0
+    A = np.array([[1.0, 1.0], [0.0, 1e-9]])          # nearly parallel columns
+    assert np.allclose(lfopc_mod._multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
+    assert lfopc_mod._multipliers(np.zeros((3, 0)), np.ones(3)).shape == (0,)

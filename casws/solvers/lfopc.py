@@ -40,9 +40,9 @@ set and objective scale live in the state, so one function runs phases 0,
   which rebuilds the kernel's functions from the serialized problem,
   :meth:`_Kernel.recipe`, generates the C code, runs the compiler and moves
   the library into the cache).  It is held back for the first seconds of
-  the run, so that a short run does not share the machine with gcc; a run
-  which ends first leaves it to the build process for the next run, at
-  ``-O1``.  In a longer run the first build is at ``-O0`` (~3x faster to
+  the run (:mod:`casws.compiled`), so that a short run does not share the
+  machine with it; a run which ends first leaves it to the build process for
+  the next run, at ``-O1``.  In a longer run the first build is at ``-O0`` (~3x faster to
   compile, so that it lands soon; the tracer announces its problems with
   :meth:`LfopcSolver.prepare` before its sample search); once it is loaded,
   an ``-O1`` build follows for later runs.
@@ -504,14 +504,19 @@ def _step_parts(L: _Layout):
 # Per problem structure: penalty, step, folds, polish data.
 # --------------------------------------------------------------------------
 def _multipliers(A, b):
-    """Least-squares ``lam`` of ``A lam = b`` (A: n x k): a solve when A is square and far from
-    singular (|det A| over the product of its column norms, Hadamard's ratio, above 1e-8), else
-    ``lstsq`` (its SVD costs several times the solve of the common square case)."""
+    """Least-squares ``lam`` of ``A lam = b`` (A: n x k): a solve when A is square and well
+    conditioned, else ``lstsq`` (its SVD costs several times the solve of the common square case).
+
+    Well conditioned: Hadamard's ratio |det A| / prod |a_j| above 1e-6 and the smallest column
+    norm above 1e-6 of the largest, which bound cond(A) by ~1e12 (far from the ~1e15 beyond
+    which lstsq's cut-off would drop a singular value, so both give the same lam).
+    """
     if A.shape[1] == 0:
         return np.zeros(0)
     if A.shape[0] == A.shape[1]:
-        cn = np.prod(np.sqrt(np.einsum("ij,ij->j", A, A)))
-        if cn > 0 and abs(np.linalg.det(A)) > 1e-8 * cn:
+        cn = np.sqrt(np.einsum("ij,ij->j", A, A))
+        big = cn.max()
+        if big > 0 and cn.min() > 1e-6 * big and abs(np.linalg.det(A)) > 1e-6 * np.prod(cn):
             return np.linalg.solve(A, b)
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
@@ -875,9 +880,11 @@ class _Build:
             try:
                 self.proc.wait(timeout=600)
             except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+                self.proc.kill()            # (a queued job cannot be withdrawn: then it goes on)
         rc = self.proc.poll()
+        if rc is None and wait:
+            rc = -1
+            self.log.write_text("casws build failed: not finished after 600 s\n")
         if rc is None:
             return None
         with _LIB_LOCK:
@@ -937,11 +944,12 @@ def _start_compile(kernel: _Kernel, flags=_FLAGS, idle=True):
     unavailable or code generation fails (``kernel.compile_error``).
     """
     r = _lookup(kernel, flags)
-    if r is not None or kernel.compile_error:
+    # A caller that waits (idle=False) builds here rather than wait for a queued idle build.
+    if kernel.compile_error or (r is not None and (idle or not isinstance(r, _Build))):
         return r
     key = kernel.key(flags)
     with _LIB_LOCK:
-        if key in _LIB_CACHE:
+        if key in _LIB_CACHE and (idle or not isinstance(_LIB_CACHE[key], _Build)):
             return _LIB_CACHE[key]
         # A quick first build still queued when the run ends is pointless: the
         # build process then makes the optimized one for later runs instead.
