@@ -222,6 +222,12 @@ def _job_functions(job):
     return [ca.Function.deserialize(t) for t in job["functions"]]
 
 
+def _build_job(job) -> None:
+    """Build one job (a dict: ``dir``, ``name``, ``flags``, ``cc`` and its functions or recipe)
+    here; on failure the reason is in its log and the exception is raised."""
+    _build_here(lambda: _job_functions(job), Path(job["dir"]), job["name"], job["flags"], job["cc"])
+
+
 def _serve() -> int:
     """The build process: jobs (paths of JSON files, one per line on stdin) one at a time, in
     order, until stdin closes and the queue is empty."""
@@ -247,7 +253,7 @@ def _serve() -> int:
         if not d.is_dir() or (d / f"{job['name']}.so").exists():
             continue              # a cache removed since (a test's), or built meanwhile by another run
         try:
-            _build_here(lambda: _job_functions(job), d, job["name"], job["flags"], job["cc"])
+            _build_job(job)
         except BaseException:  # noqa: BLE001 - reported in the job's log; next job
             pass
 
@@ -376,8 +382,7 @@ class _Job:
     def build_here(self) -> None:
         """Build in the caller (the build process is gone)."""
         try:
-            _build_here(lambda: _job_functions(self.job), Path(self.job["dir"]), self.job["name"],
-                        self.job["flags"], self.job["cc"])
+            _build_job(self.job)
         except Exception:  # noqa: BLE001 - reported in the log
             pass
         finally:

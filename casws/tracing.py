@@ -42,6 +42,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -188,6 +189,22 @@ class _Pt:
     bnd: bool | None = None   # Tracer.on_boundary(u, s1), when already known
 
 
+@lru_cache(maxsize=None)
+def _minmargin_map(model: Manipulator, b: int):
+    """Min scaled margin over the constraints (lengths divided by L), mapped over b points:
+    ``f(U (2, b), W (nw, b)) -> [m (b,)]`` on numpy arrays, built once per model and batch
+    size (like the problems, :mod:`casws.problems`)."""
+    u, w = model.symbols()
+    gscale = np.array([model.length_scale if un == "length" else 1.0 for un in model.constraint_units])
+    mm = ca.mmin(model.margin_expr(u, w) / ca.DM(gscale))
+    # The feasibility oracle is evaluated ~10^5 times per trace: compiled once, from the
+    # disk cache in later runs, and in this run as soon as the background build lands
+    # (built at once, not after the delay: a small build that lands within a short run).
+    # (swap=True: called on numpy arrays through the Function's buffer, casws.fastcall.)
+    return compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
+                    swap=True, soon=True)
+
+
 class Tracer:
     """One trace of one model (see the module docstring for the algorithm)."""
 
@@ -212,12 +229,10 @@ class Tracer:
         self.failures = []
         self.missing = []
         self.radiating = []
-        self._gscale = np.array([self.L if u == "length" else 1.0 for u in model.constraint_units])
         self._lengths_only = all(u == "length" for u in model.constraint_units)   # no joint or phi limits
         self._redundant_names = {f"{leg.name}.{s}" for leg in model.legs
                                  if math.hypot(*leg.platform_xy) <= 1e-12 * max(1.0, self.L)
                                  for s in ("min", "max")} if model.has_w else set()
-        self._mm_cache = {}
         # (active_a, active_b) -> True where a change of active set needs no corner: a derived
         # model (casws.workspaces) sets it for copies of one constraint at neighbouring phi.
         self.smooth_change = None
@@ -276,21 +291,10 @@ class Tracer:
     _BATCHES = (16, 128, 1024)
 
     def _minmargin(self, n):
-        """CasADi Function: min scaled margin over the constraints, mapped over a batch of
-        at least min(n, 1024) points (three fixed batch sizes, built once)."""
+        """The feasibility oracle for a batch of at least min(n, 1024) points (three fixed
+        batch sizes): :func:`_minmargin_map`, shared by every tracer of the model."""
         b = next((b for b in self._BATCHES if b >= n), self._BATCHES[-1])
-        f = self._mm_cache.get(b)
-        if f is None:
-            u, w = self.m.symbols()
-            mm = ca.mmin(self.m.margin_expr(u, w) / ca.DM(self._gscale))
-            # The feasibility oracle is evaluated ~10^5 times per trace: compiled once, from the
-            # disk cache in later runs, and in this run as soon as the background build lands
-            # (built at once, not after the delay: a small build that lands within a short run).
-            # (swap=True: called on numpy arrays through the Function's buffer, casws.fastcall.)
-            f = compiled(ca.Function(f"minmargin_{b}", [u, w], [mm], ["u", "w"], ["m"]).map(b, "serial"),
-                         swap=True, soon=True)
-            self._mm_cache[b] = f
-        return f, b
+        return _minmargin_map(self.m, b), b
 
     def min_margins(self, U, W):
         """Min scaled margin at many (u, phi) pairs: U (n, 2), W (n,) (ignored without w).
@@ -1523,10 +1527,11 @@ class Tracer:
             sub = self.insert_bifurcations([a] + sub + [b], closed=False)[1:-1]
             cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
             idx = np.arange(i0, i0 + len(sub) + 1)
-            cand, idx = self._tips(cand, idx, 0.25 * lh)
+            cand, idx, bad = self._tips(cand, idx, 0.25 * lh)
             cxy = np.array([p.u for p in cand])
-            phis = [p.w for p in cand] if self.m.has_w else None
-            if self._bad_segments(cxy, phis, 0.25 * lh, idx=idx) or self._self_crossing(cxy, idx):
+            if bad is None:                    # (else _tips checked these very points)
+                bad = self._bad_segments(cxy, [p.w for p in cand] if self.m.has_w else None, 0.25 * lh, idx=idx)
+            if bad or self._self_crossing(cxy, idx):
                 continue
             if accept is not None and not accept(cand, idx, lh):
                 continue
@@ -1544,9 +1549,12 @@ class Tracer:
         path turns back) has no bifurcation point, and a chord always cuts it off, by
         nearly the chord's length.  Its tip is the feasible point nearest a target
         outside the segment (the nearest-feasible problem, started in the part cut
-        off).  Returns the points and the indices of the segments now in the stretch.
+        off).  Returns the points, the indices of the segments now in the stretch, and
+        the bad segments among them (:meth:`_bad_segments` at ``lmin``) when the last
+        round checked the points returned, else None.
         """
         idx = list(idx)                        # contiguous: the segments of one stretch
+        bad = None
         for _ in range(rounds if idx else 0):
             xy = np.array([p.u for p in pts])
             phis = [p.w for p in pts] if self.m.has_w else None
@@ -1559,8 +1567,9 @@ class Tracer:
                     added += 1
             if not added:
                 break
+            bad = None                         # the points changed: not checked yet
             idx = list(range(idx[0], idx[-1] + added + 1))
-        return pts, idx
+        return pts, idx, bad
 
     def _tip(self, a: _Pt, b: _Pt):
         """The boundary point nearest a target a segment's length outside ab's middle, when
