@@ -1,0 +1,224 @@
+"""The random-design campaign of issue 12: the generator and the comparison with the exact grid.
+
+The designs in tests/designs/ were written by ``scripts/random_designs.py --seed 1 --n 100 --pick ...``
+plus CuikSuite's PlanarParallel example; tests/designs/designs.json is the generator's manifest for
+them, so that ``python scripts/campaign.py tests/designs`` runs the same set.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))
+
+import campaign_check as cc  # noqa: E402
+import random_designs as rd  # noqa: E402
+
+from casws.grid import grid_workspace  # noqa: E402
+from casws.model import load_model, model_from_dict  # noqa: E402
+
+DESIGNS = Path(__file__).resolve().parent / "designs"
+MANIFEST = json.loads((DESIGNS / "designs.json").read_text())
+ENTRIES = {e["name"]: e for e in MANIFEST["designs"]}
+
+
+# ------------------------------------------------------------------ the generator
+def test_committed_designs_are_the_generator_s():
+    """Each committed random design is what draw(seed, index, family, attempt) writes, and a valid model."""
+    seed = MANIFEST["seed"]
+    fams = set()
+    for e in MANIFEST["designs"]:
+        text = (DESIGNS / e["file"]).read_text()
+        model = model_from_dict(yaml.safe_load(text), source=e["file"])
+        fams.add(e["family"])
+        assert f"family {e['family']}" in model.description
+        if e["family"] == "cuik":
+            assert text == rd.CUIK_TEXT
+            continue
+        index = int(e["name"].split("-")[1])
+        data, info = rd.draw(seed, index, e["family"], e["attempt"])
+        assert rd.to_yaml(data) == text, e["name"]
+        assert info["family"] == e["family"]
+    assert fams == set(rd.FAMILIES) | {"cuik"}
+
+
+def test_family_features():
+    """joints: asymmetric limits, some one-sided; orientation: limits; points: offset platform points."""
+    seed, n = 1, 40
+    for i in range(n):
+        fam = rd.FAMILIES[i % 4]
+        data, _ = rd.draw(seed, i, fam)
+        assert ("joint_limits" in data) == (fam == "joints")
+        assert ("orientation" in data) == (fam == "orientation")
+        for lim in data.get("joint_limits", []):
+            assert "min" in lim or "max" in lim
+            if "min" in lim and "max" in lim:
+                lo, hi = (float(lim[k][:-3]) for k in ("min", "max"))
+                assert lo < hi and abs(lo + hi) > 1e-4        # asymmetric
+        for leg in data["legs"]:
+            assert 1.05 * (1 - 1e-9) <= leg["max"] / leg["min"] <= 10 * (1 + 1e-9)
+        if fam == "points":
+            pts = np.array(list(data["platform"].values()))
+            size = max(np.ptp(pts[:, 0]), np.ptp(pts[:, 1]))
+            assert np.hypot(*pts.mean(axis=0)) > 0.2 * size   # the joints are not centred on the working point
+
+
+def test_screen_rejects_empty_and_negligible(tmp_path):
+    base = yaml.safe_load(rd.CUIK_TEXT)
+    far = copy.deepcopy(base)
+    far["base"]["E"] = [20, 0]                                # l3 cannot reach: empty
+    assert "empty" in rd.screen(model_from_dict(far))
+    thin = {"name": "thin", "base": {"C": [-1, 0], "D": [1, 0]}, "platform": {"A": [0, 0]},
+            "legs": [{"name": "l1", "base": "C", "platform": "A", "min": 1.4142, "max": 1.41425},
+                     {"name": "l2", "base": "D", "platform": "A", "min": 1.4142, "max": 1.41425}]}
+    assert "below" in rd.screen(model_from_dict(thin))       # two thin annuli crossing: a speck
+    assert rd.screen(model_from_dict(base)) is None
+
+
+def test_generate_writes_manifest(tmp_path):
+    man = rd.generate(3, 1, tmp_path, with_cuik=False)
+    (e,) = man["designs"]
+    model = load_model(tmp_path / e["file"])
+    assert e["family"] == "legs" and model.name == e["name"]
+    spec = e["classes"]
+    assert -math.pi <= spec["phi"] <= math.pi
+    for w in ("inclusive", "total"):
+        lo, hi = spec[w]
+        assert math.radians(5) - 1e-9 <= hi - lo <= math.radians(60) + 1e-9 or lo == -math.pi or hi == math.pi
+    assert spec["coarse_members"]["constant"] > 0
+    assert json.loads((tmp_path / "designs.json").read_text())["designs"][0]["name"] == e["name"]
+
+
+# ------------------------------------------------------------------ the checks
+@pytest.fixture(scope="module")
+def cuik():
+    """CuikSuite's example, its reference grid (n = 200) and a faithful stand-in for a trace (grid n = 300)."""
+    model = load_model(DESIGNS / "cuik-planar-parallel.yaml")
+    ref = cc.reference(model, n=200)
+    ws = grid_workspace(model, n=300, bbox="tight").to_workspace(model)
+    return model, ref, ws
+
+
+def _judge(model, ws, ref):
+    cmp = cc.compare(model, ws, ref)
+    return cmp, cc.verdict(0, True, True, cmp["failed"])
+
+
+def test_faithful_workspace_is_correct(cuik):
+    model, ref, ws = cuik
+    cmp, v = _judge(model, ws, ref)
+    assert v == "correct", cmp["failed"]
+    assert abs(cmp["area_rel"]) < 1e-3 and abs(ref.area / 4.1611 - 1) < 5e-4     # the exact area of the issue
+    assert (cmp["grid_components"], cmp["grid_voids"]) == (3, 0)
+    assert cmp["points"]["bad"] == 0 and cmp["points"]["n"] == sum(len(lp.points) for lp in ws.loops)
+
+
+def test_missing_component_is_wrong(cuik):
+    model, ref, ws = cuik
+    small = min(ws.components, key=lambda c: sum(abs(lp.signed_area) for lp in ws.loops if lp.component == c))
+    bad = copy.deepcopy(ws)
+    bad.loops = [lp for lp in bad.loops if lp.component != small]
+    cmp, v = _judge(model, bad, ref)
+    assert v == "WRONG"
+    assert any(f.startswith("counts:") for f in cmp["failed"]) and any(f.startswith("area:") for f in cmp["failed"])
+
+
+def test_area_two_percent_off_is_wrong(cuik):
+    model, ref, ws = cuik
+    bad = copy.deepcopy(ws)
+    for lp in bad.loops:                                      # each loop scaled about its centroid: +2% area
+        c = lp.xy.mean(axis=0)
+        for p in lp.points:
+            p.x, p.y = (np.array([p.x, p.y]) - c) * math.sqrt(1.02) + c
+    cmp, v = _judge(model, bad, ref)
+    assert v == "WRONG" and 0.015 < cmp["area_rel"] < 0.025
+    assert any(f.startswith("area:") for f in cmp["failed"])
+
+
+def test_point_off_the_boundary_is_wrong(cuik):
+    """One point moved 1e-4 D inward (a member, but no non-member within 1e-6 D): only the points check fails."""
+    model, ref, ws = cuik
+    bad = copy.deepcopy(ws)
+    lp = max(bad.loops, key=lambda lp: len(lp.points))
+    k = len(lp.points) // 3
+    xy = lp.xy
+    t = xy[k + 1] - xy[k - 1]
+    inward = np.array([-t[1], t[0]]) / np.hypot(*t)           # members on the left of an outer loop
+    D = cc.diameter(np.vstack([l["points"] for l in ref.loops]))
+    lp.points[k].x, lp.points[k].y = xy[k] + 1e-4 * D * inward
+    cmp, v = _judge(model, bad, ref)
+    assert v == "WRONG"
+    assert [f.split(":")[0] for f in cmp["failed"]] == ["points"]
+    assert cmp["points"]["bad"] == 1 and cmp["points"]["inside"] == 1
+
+
+def test_crossing_loop_is_wrong(cuik):
+    model, ref, ws = cuik
+    bad = copy.deepcopy(ws)
+    lp = max(bad.loops, key=lambda lp: len(lp.points))
+    k = len(lp.points) // 2
+    lp.points[k], lp.points[k + 1] = lp.points[k + 1], lp.points[k]   # a bow tie
+    cmp, v = _judge(model, bad, ref)
+    assert v == "WRONG" and any(f.startswith("loops:") for f in cmp["failed"])
+
+
+def test_crossings_closed_forms():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert cc.crossings([square]) == []
+    bow = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)
+    assert len(cc.crossings([bow])) == 1
+    touching = square + [1, 0]                                # shares an edge and corners: no proper crossing
+    assert cc.crossings([square, touching]) == []
+    assert len(cc.crossings([square, square + [0.5, 0.5]])) == 2
+
+
+def test_verdicts():
+    assert cc.verdict(0, True, True, []) == "correct"
+    assert cc.verdict(1, True, False, ["area: off"]) == "incomplete"
+    assert cc.verdict(0, True, True, ["area: off"]) == "WRONG"
+    assert cc.verdict(None, False, False, [], timed_out=True) == "timeout"
+    assert cc.verdict(1, False, False, []) == "error"            # trace failed, no JSON
+    assert cc.verdict(-11, True, True, []) == "error"
+    assert cc.verdict(0, True, False, []) == "error"             # exit status and result disagree
+
+
+def _discs(c1, c2, r=1.0):
+    def member(X, Y):
+        X, Y = np.asarray(X, float), np.asarray(Y, float)
+        return (np.hypot(X - c1[0], Y - c1[1]) <= r) | (np.hypot(X - c2[0], Y - c2[1]) <= r)
+    return member
+
+
+def test_zoom_contact_and_gap():
+    """Two unit discs touching at the origin meet (a contact point joins members); 0.002 apart (4 nodes of
+    the first zoom grid) they do not; the non-members beside the contact never meet through it."""
+    a1, a2 = np.array([-0.01, 0.003]), np.array([0.01, -0.002])
+    h = 0.004 * cc.ZOOM_SPACING                              # the first zoom grid of a reference cell of 0.004
+    touch = _discs((-1, 0), (1, 0))
+    assert cc.zoom(touch, True, a1, a2, h, 1e-12, reach=0.006)[0] == "connected"
+    gap = _discs((-1.001, 0), (1.001, 0))
+    out, g, _ = cc.zoom(gap, True, a1, a2, h, 1e-12, reach=0.006)
+    assert out == "separated" and 0.002 <= g < 0.002 + 3 * h
+    b1, b2 = np.array([0.0, 0.01]), np.array([0.0, -0.01])
+    assert cc.zoom(touch, False, b1, b2, h, 1e-12, reach=0.006)[0] == "separated"
+
+
+def test_grid_counts_contact_rule(cuik):
+    """With a node row on the line of the middle lobes' contact (odd n), the grid alone splits CuikSuite's
+    middle component in two; the zoom at the site joins them again (three components, as in the issue)."""
+    model, _, _ = cuik
+    g = cc.reference(model, n=101)
+    D = cc.diameter(np.vstack([lp["points"] for lp in g.loops]))
+    topo = cc.grid_counts(cc.member_function(model), g, D)
+    assert topo["raw"] == [4, 0]
+    assert (topo["components"], topo["voids"]) == (3, 0)
+    assert any(s["effect"].startswith("merged") for s in topo["sites"])
