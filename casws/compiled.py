@@ -35,8 +35,16 @@ for the next run.  A build that is waited for (``idle=False``) runs in the
 caller at normal priority, and waiting for a held-back job sends it at once.
 
 The cache is ``$CASWS_CACHE`` if set, else ``$XDG_CACHE_HOME/casws`` or
-``~/.cache/casws``; entries are keyed by a hash of the serialized Function
-and the compiler flags.
+``~/.cache/casws``.  A library is named by :func:`library_name`: a prefix
+and a hash of the CasADi version, the compiler flags, what its functions
+are made of (for :func:`compiled`, the serialized Function) and the source
+of every module that generates them (this one, and for LFOPC's kernels the
+modules that build them, with every casws module they import:
+:func:`casws.sources.source_digest`), so that a library made by other code
+is never loaded.  :func:`lookup` finds a library (on disk, or being built
+for this process), :func:`build` starts one (or joins the one running) and
+returns a :class:`Build` to poll; :func:`compiled` and LFOPC
+(:mod:`casws.solvers.lfopc.library`) both go through them.
 """
 
 from __future__ import annotations
@@ -60,11 +68,12 @@ from pathlib import Path
 import casadi as ca
 
 from .fastcall import FastCall
+from .sources import source_digest
 
-__all__ = ["cache_dir", "compiler", "compiled", "start_build"]
+__all__ = ["Build", "build", "cache_dir", "compiler", "compiled", "library_name", "lookup", "start_build",
+           "unavailable"]
 
 FLAGS = ("-O2",)
-_STARTED: set = set()
 _LOCK = threading.Lock()
 _SERVER = None                 # the build process of this run (subprocess.Popen)
 _QLOCK = threading.Lock()      # guards the queue below and the start of _SERVER
@@ -99,6 +108,115 @@ def compiler():
     return None
 
 
+def unavailable() -> str:
+    """Why this process compiles nothing (``"CASWS_NO_COMPILE is set"``, ``"no C compiler
+    found"``), or ``""``."""
+    if os.environ.get("CASWS_NO_COMPILE"):
+        return "CASWS_NO_COMPILE is set"
+    if compiler() is None:
+        return "no C compiler found"
+    return ""
+
+
+# --------------------------------------------------------------------------
+# Cache keys and the cache: a library on disk, or one being built for this process.
+# --------------------------------------------------------------------------
+def library_name(prefix: str, flags, parts=(), modules=()) -> str:
+    """``<prefix>_<key>``: the name of the library of the cache built from ``parts`` (what the
+    functions are made of: serialized Functions, layouts) by the code of ``modules``.
+
+    The key hashes the CasADi version, the compiler flags, the parts and
+    :func:`source_digest` of this module (code generation) and of ``modules``
+    with every casws module they import, so that a change to any code that
+    shapes the generated functions gives a new name: a stale library is
+    never loaded.
+    """
+    h = hashlib.sha256()
+    h.update(ca.__version__.encode() + b"\0" + " ".join(flags).encode() + b"\0")
+    h.update(source_digest(__name__, *modules).encode())
+    for part in parts:
+        h.update(b"\0" + (part.encode() if isinstance(part, str) else bytes(part)))
+    return f"{prefix}_{h.hexdigest()[:24]}"
+
+
+_BUILDS: dict = {}             # library path -> Build still running for this process
+
+
+class Build:
+    """A library of the cache being built (:func:`build`).
+
+    Attributes
+    ----------
+    name, flags, lib, log
+        The library's name, compiler flags and paths.
+    error : str
+        Why the build failed (the tail of its log), once :meth:`poll` says so.
+    """
+
+    def __init__(self, name: str, flags, proc, lib: Path, log: Path):
+        self.name, self.flags, self.proc, self.lib, self.log = name, tuple(flags), proc, lib, log
+        self.error = ""
+
+    def poll(self, wait=False):
+        """Path of the library once built, None while running, False on failure (:attr:`error`).
+
+        ``wait``: wait for it, at most 600 s (a queued job is sent at once).
+        """
+        if wait:
+            try:
+                self.proc.wait(timeout=600)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()            # (a queued job cannot be withdrawn: then it goes on)
+        rc = self.proc.poll()
+        if rc is None and wait:
+            rc = -1
+            self.log.write_text("casws build failed: not finished after 600 s\n")
+        if rc is None:
+            return None
+        with _LOCK:
+            if _BUILDS.get(str(self.lib)) is self:
+                del _BUILDS[str(self.lib)]
+        if rc == 0 and self.lib.exists():
+            return self.lib
+        try:
+            self.error = self.log.read_text()[-2000:]
+        except OSError:
+            self.error = ""
+        self.error = self.error or f"compiler exit status {rc}"
+        return False
+
+
+def lookup(name: str):
+    """The library ``name`` of the cache: its Path if built, the :class:`Build` making it for
+    this process, or None."""
+    lib = cache_dir() / f"{name}.so"
+    if lib.exists():
+        return lib
+    with _LOCK:
+        return _BUILDS.get(str(lib))
+
+
+def build(name: str, flags, functions=None, recipe=None, idle=True, at_exit=None, soon=False):
+    """Build the library ``name`` of the cache (arguments of :func:`start_build`).
+
+    Returns its Path if it is built already, else a :class:`Build`.  A
+    background build (``idle``) already running for this process is joined;
+    a caller that waits (``idle=False``) builds here, at normal priority,
+    even then, and gets a finished Build.  Raises when the job cannot be made.
+    """
+    lib = cache_dir() / f"{name}.so"
+    if not idle:
+        return Build(name, flags, *start_build(functions, name, flags, idle=False, recipe=recipe))
+    with _LOCK:
+        if lib.exists():
+            return lib
+        running = _BUILDS.get(str(lib))
+        if running is None:
+            running = _BUILDS[str(lib)] = Build(name, flags, *start_build(
+                functions, name, flags, recipe=recipe, at_exit=at_exit, soon=soon))
+    return running
+
+
 def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
     """The compiled version of ``f`` if it is in the cache, else ``f`` (and a build is queued).
 
@@ -110,25 +228,23 @@ def compiled(f: ca.Function, flags=FLAGS, swap=False, soon=False):
     from then on.  ``soon``: build now rather than after the delay
     (:func:`start_build`).
     """
-    if os.environ.get("CASWS_NO_COMPILE") or compiler() is None:
+    if unavailable():
         return FastCall(f) if swap else f
-    key = hashlib.sha1((f.serialize() + " ".join(flags)).encode()).hexdigest()[:20]
-    name = f"fn_{f.name()}_{key}"
-    lib = cache_dir() / f"{name}.so"
-    if lib.exists():
+    name = library_name(f"fn_{f.name()}", flags, (f.serialize(),))
+    r = lookup(name)
+    if isinstance(r, Path):
         try:
-            g = ca.external(f.name(), str(lib))
+            g = ca.external(f.name(), str(r))
             return FastCall(g) if swap else g
         except Exception:  # a damaged library: rebuild it
-            lib.unlink(missing_ok=True)
-    with _LOCK:
-        if name not in _STARTED:
-            _STARTED.add(name)
-            try:
-                start_build([f], name, flags, soon=soon)
-            except Exception:  # compilation is an optimisation only
-                return FastCall(f) if swap else f
-    return Swapping(f, lib) if swap else f
+            r.unlink(missing_ok=True)
+            r = lookup(name)
+    if r is None:
+        try:
+            build(name, flags, [f], soon=soon)
+        except Exception:  # compilation is an optimisation only
+            return FastCall(f) if swap else f
+    return Swapping(f, cache_dir() / f"{name}.so") if swap else f
 
 
 class Swapping:

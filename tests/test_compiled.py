@@ -50,7 +50,7 @@ def test_failed_build_reports_the_compiler_error(monkeypatch, tmp_path):
 def test_swapping_moves_to_the_library_when_it_lands(monkeypatch, tmp_path):
     _needs_compiler()
     monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
-    monkeypatch.setattr(comp, "_STARTED", set())
+    monkeypatch.setattr(comp, "_BUILDS", {})
     f = _fn("sq_swap")
     s = comp.compiled(f, swap=True)
     assert isinstance(s, comp.Swapping) and s.f is f     # not cached: the VM first
@@ -120,3 +120,39 @@ def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
     assert lib.exists() and not (tmp_path / "fn_test_quick.so").exists()
     g = ca.external("sq_exit", str(lib))
     assert float(g(np.array([2.0, -3.5]))) == -6.0
+
+
+def test_one_build_per_library_and_lookup_finds_it(monkeypatch, fresh_queue):
+    """build() joins the background build of a library already running; lookup() finds that
+    Build while it runs and the library once it has landed; a waited-for build runs here."""
+    _needs_compiler()
+    monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
+    monkeypatch.setattr(comp, "_BUILDS", {})
+    f = _fn("sq_once")
+    name = comp.library_name("fn_sq_once", ("-O0",), (f.serialize(),))
+    assert comp.lookup(name) is None
+    b = comp.build(name, ("-O0",), [f])
+    assert isinstance(b, comp.Build) and comp.lookup(name) is b and comp.build(name, ("-O0",), [f]) is b
+    assert len(comp._QUEUED) == 1                                   # one job, held back
+    lib = b.poll(wait=True)
+    assert lib == fresh_queue / f"{name}.so" and lib.exists() and comp.lookup(name) == lib
+    assert comp.build(name, ("-O0",), [f]) == lib                   # cached: nothing to build
+    here = comp.build(comp.library_name("fn_sq_once", ("-O1",), (f.serialize(),)), ("-O1",), [f], idle=False)
+    assert here.poll() == here.lib and comp._QUEUED == []           # built in the caller
+    x = np.array([0.7, 2.0])
+    assert np.max(np.abs(np.asarray(ca.external("sq_once", str(here.lib))(x)) - np.asarray(f(x)))) <= 1e-15
+    comp._SERVER.stdin.close()
+
+
+def test_library_name_covers_the_code_generator_and_what_is_built(monkeypatch):
+    f, g = _fn("sq_a"), _fn("sq_b")
+    n = comp.library_name("fn", ("-O2",), (f.serialize(),))
+    assert n == comp.library_name("fn", ("-O2",), (f.serialize(),))
+    assert n != comp.library_name("fn", ("-O1",), (f.serialize(),))
+    assert n != comp.library_name("fn", ("-O2",), (g.serialize(),))
+    from casws import sources
+    path = comp.Path(comp.__file__).resolve()
+    read = sources._read_source
+    monkeypatch.setattr(sources, "_SOURCES", {})
+    monkeypatch.setattr(sources, "_read_source", lambda p: read(p) + (b"#" if p.resolve() == path else b""))
+    assert n != comp.library_name("fn", ("-O2",), (f.serialize(),))      # compiled.py's code generation changed
