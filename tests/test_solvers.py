@@ -10,15 +10,19 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from casws import compiled as comp
 from casws.nlp import Problem
 from casws.solvers import available_solvers, get_solver
-from casws.solvers import lfopc as lfopc_mod
+from casws.solvers.lfopc import library as lib_mod
+from casws.solvers.lfopc import solver as solver_mod
+from casws.solvers.lfopc.polish import multipliers
+from casws.solvers.lfopc.step import NPOps, lfop_step
 
 AGREE = 1e-6     # |x_lfopc - x_ipopt| (max norm), NLP units: the issue's 1e-6 agreement
 
 
 def _can_compile():
-    return lfopc_mod._compiler() is not None and not os.environ.get("CASWS_NO_COMPILE")
+    return not comp.unavailable()
 
 
 def _both(lfopc, ipopt, case, **kw):
@@ -142,18 +146,19 @@ def test_compiled_kernel_is_cached_on_disk(monkeypatch, tmp_path, nlp_suite):
     if not _can_compile():
         pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
     monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
-    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    monkeypatch.setattr(comp, "_BUILDS", {})
     case = nlp_suite["hs6"]
     r = get_solver("lfopc", regime="compiled").solve(case.problem, case.x0)
     assert r.success and r.info["regime"] == "compiled"
     libs = list(tmp_path.glob("lfopc_*.so"))
     assert len(libs) == 1
     # A new process (empty memory cache) loads the library without compiling.
-    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    monkeypatch.setattr(comp, "_BUILDS", {})
 
     def no_compiler(*a, **k):
         raise AssertionError("compiled again although the library is cached")
-    monkeypatch.setattr(lfopc_mod.subprocess, "Popen", no_compiler)
+    monkeypatch.setattr(comp, "start_build", no_compiler)
+    monkeypatch.setattr(comp.subprocess, "Popen", no_compiler)
     r2 = get_solver("lfopc").solve(case.problem, case.x0)
     assert r2.info["regime"] == "compiled" and r2.success
     assert np.max(np.abs(r2.x - r.x)) <= 1e-12
@@ -165,28 +170,28 @@ def test_prepare_builds_at_O0_first_then_O1(monkeypatch, tmp_path, nlp_suite):
     if not _can_compile():
         pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
     monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
-    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    monkeypatch.setattr(comp, "_BUILDS", {})
     case = nlp_suite["hs71"]
     s = get_solver("lfopc")
     s.prepare([case.problem])
-    k = s._entry(case.problem)
-    assert isinstance(k.pending, lfopc_mod._Build) and k.pending.flags == ("-O0",)
-    assert k.pending.poll(wait=True)
+    lib = s._entry(case.problem).library
+    assert isinstance(lib.pending, comp.Build) and lib.pending.flags == lib_mod.QUICK == ("-O0",)
+    assert lib.pending.poll(wait=True)
     r0 = s.solve(case.problem, case.x0)
-    assert r0.success and r0.info["regime"] == "compiled"
-    assert isinstance(k.pending, lfopc_mod._Build) and k.pending.flags == ("-O1",)
-    assert k.pending.poll(wait=True)
+    assert r0.success and r0.info["regime"] == "compiled" and lib.flags == ("-O0",)
+    assert isinstance(lib.pending, comp.Build) and lib.pending.flags == lib_mod.FINAL == ("-O1",)
+    assert lib.pending.poll(wait=True)
     r1 = s.solve(case.problem, case.x0)
-    assert r1.success and k.pending is None
+    assert r1.success and lib.pending is None and lib.flags == ("-O1",)
     assert len(list(tmp_path.glob("lfopc_*.so"))) == 2
     assert np.max(np.abs(r1.x - r0.x)) <= 1e-12
     # A new process prefers the -O1 library and builds nothing.
-    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    monkeypatch.setattr(comp, "_BUILDS", {})
     s2 = get_solver("lfopc")
     s2.prepare([case.problem])
-    k2 = s2._entry(case.problem)
-    assert k2.regime == "compiled" and k2.pending is None
-    assert lfopc_mod._find(k2)[1] == ("-O1",)
+    e2 = s2._entry(case.problem)
+    assert e2.kernel.regime == "compiled" and e2.library.pending is None
+    assert e2.library.flags == ("-O1",)
 
 
 def test_no_background_compile_waits_for_the_O1_library_even_with_a_quick_build_queued(
@@ -196,16 +201,16 @@ def test_no_background_compile_waits_for_the_O1_library_even_with_a_quick_build_
     if not _can_compile():
         pytest.skip("no C compiler, or CASWS_NO_COMPILE set")
     monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
-    monkeypatch.setattr(lfopc_mod, "_LIB_CACHE", {})
+    monkeypatch.setattr(comp, "_BUILDS", {})
     case = nlp_suite["hs21"]
     s = get_solver("lfopc")
     s.prepare([case.problem])
-    assert s._entry(case.problem).pending.flags == ("-O0",)
+    assert s._entry(case.problem).library.pending.flags == ("-O0",)
     s2 = get_solver("lfopc", background_compile=False)
     r = s2.solve(case.problem, case.x0)
     assert r.success and r.info["regime"] == "compiled"
-    k2 = s2._entry(case.problem)
-    assert k2.pending is None and lfopc_mod._find(k2)[1] == ("-O1",)
+    e2 = s2._entry(case.problem)
+    assert e2.library.pending is None and e2.library.flags == ("-O1",)
     assert np.max(np.abs(r.x - case.x_star)) <= case.tol_x
 
 
@@ -234,14 +239,14 @@ def test_step_never_exceeds_delta():
     assert r.success and np.max(np.abs(r.x)) <= 1e-8
     assert r.iterations >= 20            # 10 units at <= 0.5 per step
     # Walk the numpy instance of the step and measure every move of x.
-    W, n = lfopc_mod._NPOps, 2
+    W, n = NPOps, 2
     state = [x0.copy(), np.zeros(n), np.zeros(n), x0.copy(), np.zeros(n), 0.5, 1.0, 0.0, 0.0, 0.0, 1.0,
              0.0, 0.0, 0.0]
     opts = [0.5, 1e-5, 1e-13, 10000, 3, 1e-3]
     moves = []
     while not state[11]:
         prev = state[0].copy()
-        state, _ = lfopc_mod._lfop_step(W, n, state, opts, lambda z: (-2 * z, None))
+        state, _ = lfop_step(W, n, state, opts, lambda z: (-2 * z, None))
         moves.append(np.linalg.norm(state[0] - prev))
     assert max(moves) <= 0.5 + 1e-12
     assert np.linalg.norm(state[0]) <= 1e-5
@@ -341,9 +346,8 @@ def test_python_polish_matches_the_compiled_one(name, nlp_suite, monkeypatch):
     Python active-set polish it falls back on reach the same point."""
     case = nlp_suite[name]
     fast = get_solver("lfopc").solve(case.problem, case.x0)
-    slow_solver = get_solver("lfopc")
-    monkeypatch.setattr(slow_solver, "_verify", lambda *a, **k: (False, {"failed": "forced"}))
-    slow = slow_solver.solve(case.problem, case.x0)
+    monkeypatch.setattr(solver_mod, "verify", lambda *a, **k: (False, {"failed": "forced"}))
+    slow = get_solver("lfopc").solve(case.problem, case.x0)
     assert fast.success and slow.success
     assert "method" in fast.info["polish"]["rounds"][-1]
     assert "method" not in slow.info["polish"]["rounds"][-1]
@@ -357,10 +361,10 @@ def test_multipliers_solve_only_well_conditioned_square_systems():
     rng = np.random.default_rng(3)
     for _ in range(20):
         A, b = rng.normal(size=(3, 3)), rng.normal(size=3)
-        assert np.allclose(lfopc_mod._multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-9, atol=1e-12)
+        assert np.allclose(multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-9, atol=1e-12)
     A, b = np.diag([1.0, 1e-17]), np.array([1.0, 1.0])
-    lam = lfopc_mod._multipliers(A, b)
+    lam = multipliers(A, b)
     assert np.allclose(lam, np.linalg.lstsq(A, b, rcond=None)[0]) and abs(lam[1]) < 1.0
     A = np.array([[1.0, 1.0], [0.0, 1e-9]])          # nearly parallel columns
-    assert np.allclose(lfopc_mod._multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
-    assert lfopc_mod._multipliers(np.zeros((3, 0)), np.ones(3)).shape == (0,)
+    assert np.allclose(multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
+    assert multipliers(np.zeros((3, 0)), np.ones(3)).shape == (0,)

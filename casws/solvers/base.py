@@ -107,8 +107,16 @@ class Solver(ABC):
         self.options = options
 
     @abstractmethod
-    def _solve(self, problem: Problem, x0: np.ndarray, p: np.ndarray) -> RawResult:
-        """Solve one instance; may raise, the base turns that into a failed result."""
+    def _solve(self, problem: Problem, x0: np.ndarray, p: np.ndarray, options) -> RawResult:
+        """Solve one instance with the call's ``options`` (:meth:`call_options`); may raise, the
+        base turns that into a failed result."""
+
+    def call_options(self, overrides: dict):
+        """The options of one :meth:`solve` call, from its keyword arguments (validated: raises
+        ``TypeError`` or ``ValueError``).  The default: a backend without per-call options."""
+        if overrides:
+            raise TypeError(f"{self.name} takes no per-call options, got {sorted(overrides)}")
+        return None
 
     def prepare(self, problems) -> None:
         """Hint that ``problems`` will be solved many times.
@@ -117,12 +125,14 @@ class Solver(ABC):
         compilation in the background); the default does nothing.
         """
 
-    def solve(self, problem: Problem, x0, p=None) -> SolveResult:
-        """Solve ``problem`` from ``x0`` with parameters ``p``.
+    def solve(self, problem: Problem, x0, p=None, **overrides) -> SolveResult:
+        """Solve ``problem`` from ``x0`` with parameters ``p``; keyword arguments override the
+        backend's options for this call (:meth:`call_options`).
 
         Never raises for a numerical failure: a failed solve is a result
         with ``success=False`` and its reason.
         """
+        options = self.call_options(overrides)
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         p = np.zeros(problem.npar) if p is None else np.asarray(p, dtype=float).reshape(-1)
         if x0.size != problem.nx or p.size != problem.npar:
@@ -130,7 +140,7 @@ class Solver(ABC):
                              f"p has {p.size} (need {problem.npar})")
         t0 = time.perf_counter()
         try:
-            raw = self._solve(problem, x0, p)
+            raw = self._solve(problem, x0, p, options)
         except Exception as exc:  # a backend crash is a failed sub-problem, not a dead trace
             raw = RawResult(x=x0.copy(), converged=False, status="error", message=f"{type(exc).__name__}: {exc}")
         seconds = time.perf_counter() - t0

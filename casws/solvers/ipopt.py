@@ -83,7 +83,7 @@ class IpoptSolver(Solver):
             self._cache[key] = entry
         return entry
 
-    def _solve(self, problem: Problem, x0: np.ndarray, p: np.ndarray) -> RawResult:
+    def _solve(self, problem: Problem, x0: np.ndarray, p: np.ndarray, options=None) -> RawResult:
         e = self._entry(problem)
         args = dict(x0=x0, p=p, lbg=problem.lbg, ubg=problem.ubg, lbx=problem.lbx, ubx=problem.ubx)
         use_warm = self.warm_multipliers and e["lam_g"] is not None
