@@ -6,9 +6,12 @@ Grammar (whitespace ignored)::
     expr   := term (("+" | "-") term)*
     term   := factor (("*" | "/") factor)*
     factor := ("+" | "-") factor | atom
-    atom   := NUMBER | "pi" | "sqrt" "(" expr ")" | "(" expr ")"
+    atom   := NUMBER | "pi" | "sqrt" "(" expr ")" | "(" expr ")" | NAME
 
-A trailing ``deg`` converts degrees to radians.
+A trailing ``deg`` converts degrees to radians.  ``NAME`` (a key such as
+``l1.max``, ``base.E.x`` or ``legs[0].max``) is allowed only by
+:func:`parse_expression`, which looks the names up and may return a CasADi
+expression (the constraints and objectives of :mod:`casws.optimize`).
 """
 
 from __future__ import annotations
@@ -16,28 +19,31 @@ from __future__ import annotations
 import math
 import re
 
-__all__ = ["parse_number", "ExprError"]
+__all__ = ["parse_number", "parse_expression", "ExprError"]
 
 _TOKEN = re.compile(r"\s*(?:(\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)|(sqrt|pi|deg)|(.))")
+_NAMED = re.compile(r"\s*(?:(\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)"
+                    r"|([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*)|(.))")
+_WORDS = ("sqrt", "pi", "deg")
 
 
 class ExprError(ValueError):
     """The text is not a number expression of the allowed form."""
 
 
-def _tokens(text: str):
+def _tokens(text: str, names=False):
     out = []
     pos = 0
     text = text.strip()
     while pos < len(text):
-        m = _TOKEN.match(text, pos)
+        m = (_NAMED if names else _TOKEN).match(text, pos)
         if m is None:  # only trailing whitespace left
             break
         num, word, other = m.groups()
         if num is not None:
             out.append(("num", float(num)))
         elif word is not None:
-            out.append((word, word))
+            out.append((word, word) if word in _WORDS else ("name", word))
         elif other is not None:
             if other not in "+-*/()":
                 raise ExprError(f"unexpected character {other!r}")
@@ -46,10 +52,15 @@ def _tokens(text: str):
     return out
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float))
+
+
 class _Parser:
-    def __init__(self, tokens):
+    def __init__(self, tokens, lookup=None):
         self.t = tokens
         self.i = 0
+        self.lookup = lookup
 
     def peek(self):
         return self.t[self.i][0] if self.i < len(self.t) else None
@@ -76,7 +87,7 @@ class _Parser:
         while self.peek() in ("*", "/"):
             op = self.take()[0]
             rhs = self.factor()
-            if op == "/" and rhs == 0:
+            if op == "/" and _is_number(rhs) and rhs == 0:
                 raise ExprError("division by zero")
             val = val * rhs if op == "*" else val / rhs
         return val
@@ -100,6 +111,9 @@ class _Parser:
             self.take("(")
             val = self.expr()
             self.take(")")
+            if not _is_number(val):
+                import casadi
+                return casadi.sqrt(val)
             if val < 0:
                 raise ExprError("sqrt of a negative number")
             return math.sqrt(val)
@@ -108,6 +122,8 @@ class _Parser:
             val = self.expr()
             self.take(")")
             return val
+        if kind == "name" and self.lookup is not None:
+            return self.lookup(self.take()[1])
         if kind is None:
             raise ExprError("unexpected end of expression")
         raise ExprError(f"unexpected {self.t[self.i][1]!r}")
@@ -152,3 +168,46 @@ def parse_number(value) -> float:
     if p.i != len(toks):
         raise ExprError(f"unexpected {toks[p.i][1]!r} in {value!r}")
     return math.radians(val) if deg else float(val)
+
+
+def parse_expression(text: str, lookup):
+    """An expression of the model's number syntax with names: ``l1.max - l1.min + 2*sqrt(2)``.
+
+    Parameters
+    ----------
+    text : str
+    lookup : callable
+        ``name -> value`` (a float or a CasADi expression); it raises
+        :class:`ExprError` (or ``ValueError``) for a name it does not know.
+
+    Returns
+    -------
+    float or casadi.SX
+
+    Raises
+    ------
+    ExprError
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ExprError(f"expected an expression, got {text!r}")
+    toks = _tokens(text, names=True)
+    if any(k == "deg" for k, _ in toks[:-1]):
+        raise ExprError("'deg' may only end the expression")
+    deg = bool(toks) and toks[-1][0] == "deg"
+    toks = toks[:-1] if deg else toks
+
+    def look(name):
+        try:
+            return lookup(name)
+        except ExprError:
+            raise
+        except ValueError as exc:
+            raise ExprError(f"unknown name {name!r} ({getattr(exc, 'what', exc)})") from None
+    p = _Parser(toks, look)
+    try:
+        val = p.expr()
+    except RecursionError:
+        raise ExprError("expression nested too deeply") from None
+    if p.i != len(toks):
+        raise ExprError(f"unexpected {toks[p.i][1]!r} in {text!r}")
+    return val * (math.pi / 180.0) if deg else (float(val) if _is_number(val) else val)

@@ -40,7 +40,8 @@ import yaml
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
 
-__all__ = ["Leg", "JointLimit", "Manipulator", "load_model", "model_from_dict", "main"]
+__all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
+           "triangle_vertices", "triangle_bc", "main"]
 
 TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation"}
 LEG_KEYS = {"name", "base", "platform", "min", "max"}
@@ -68,6 +69,22 @@ class Leg:
     max: float
     base_xy: tuple
     platform_xy: tuple
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The numbers the model's CasADi graphs are built from (:meth:`Manipulator.geometry`).
+
+    With design parameters (:mod:`casws.design`) the varied entries are CasADi
+    expressions of theta, the others numbers.
+    """
+
+    platform: dict          # platform joint -> (x, y), platform frame
+    leg_base: tuple         # per leg, its base joint (x, y), global frame
+    leg_min: tuple          # per leg
+    leg_max: tuple
+    limits: tuple           # per joint limit, (min, max); None for an open side
+    orientation: tuple | None
 
 
 @dataclass(frozen=True)
@@ -234,11 +251,8 @@ def _triangle(src, value):
     wp = value.get("working_point", "centroid")
     if wp not in TRIANGLE_WP:
         raise ModelError(src, f"{key}.working_point", f"must be one of {', '.join(TRIANGLE_WP)}, got {wp!r}")
-    # Vertices from r1 = |AB|, r3 = |CA| and the interior angle mu at A, x-axis along A->B.
-    a = np.array([0.0, 0.0])
-    b = np.array([r1, 0.0])
-    c = r3 * np.array([math.cos(mu), math.sin(mu)])
-    bc = float(np.linalg.norm(c - b))
+    verts = triangle_vertices(r1, r3, mu, wp)
+    bc = float(triangle_bc(r1, r3, mu))
     if "r2" in value:
         r2 = _num(src, f"{key}.r2", value["r2"], positive=True)
         rel = abs(bc - r2) / r2
@@ -248,8 +262,29 @@ def _triangle(src, value):
         if rel > TRIANGLE_WARN:
             warnings.warn(f"{src}: {key}.r2: r1, r3 and mu give |BC| = {bc:.6g}, not {r2:.6g} "
                           f"(relative mismatch {rel:.2g})", stacklevel=3)
-    origin = {"centroid": (a + b + c) / 3, "A": a, "B": b, "C": c}[wp]
-    return {n: tuple(float(t) for t in (pt - origin)) for n, pt in zip("ABC", (a, b, c))}
+    return {n: tuple(float(t) for t in pt) for n, pt in verts.items()}
+
+
+def triangle_vertices(r1, r3, mu, working_point="centroid"):
+    """Vertices A, B, C of a ``triangle`` platform in the platform frame.
+
+    From r1 = |AB|, r3 = |CA| and the interior angle mu at A, the x-axis along
+    A->B, the origin at ``working_point``.  The arguments may be numbers or
+    CasADi symbols (design parameters, :mod:`casws.design`).
+    """
+    sym = any(isinstance(t, (ca.SX, ca.MX)) for t in (r1, r3, mu))
+    cos, sin = (ca.cos, ca.sin) if sym else (math.cos, math.sin)
+    a, b, c = (0.0, 0.0), (r1, 0.0), (r3 * cos(mu), r3 * sin(mu))
+    origin = {"centroid": ((a[0] + b[0] + c[0]) / 3, (a[1] + b[1] + c[1]) / 3), "A": a, "B": b, "C": c}[working_point]
+    return {n: (pt[0] - origin[0], pt[1] - origin[1]) for n, pt in zip("ABC", (a, b, c))}
+
+
+def triangle_bc(r1, r3, mu):
+    """|BC| of the triangle built from r1, r3 and mu (:func:`triangle_vertices`); numbers or CasADi symbols."""
+    v = triangle_vertices(r1, r3, mu, "A")
+    dx, dy = v["C"][0] - v["B"][0], v["C"][1] - v["B"][1]
+    sym = any(isinstance(t, (ca.SX, ca.MX)) for t in (dx, dy))
+    return ca.sqrt(dx * dx + dy * dy) if sym else math.sqrt(dx * dx + dy * dy)
 
 
 def model_from_dict(data, source="<dict>") -> "Manipulator":
@@ -355,6 +390,14 @@ def _cross(a, b):
     return a[0] * b[1] - a[1] * b[0]
 
 
+def _vec(pt):
+    """A point as a CasADi column: DM for numbers (the graphs of a model without design
+    parameters are exactly those of numbers), SX where a coordinate is an expression of theta."""
+    if all(isinstance(t, (int, float)) for t in pt):
+        return ca.DM(pt)
+    return ca.vertcat(*pt)
+
+
 def _signed_angle(a, b):
     """Signed angle from a to b in (-pi, pi]: arccos of the dot product (3.11),
     sign of the z-component of a x b (3.12); atan2 is the same angle.
@@ -386,7 +429,7 @@ class Manipulator:
     """
 
     def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w,
-                 normal_angles=None):
+                 normal_angles=None, parameters=None):
         self.name = name
         self.description = description
         self.source = source
@@ -403,7 +446,17 @@ class Manipulator:
                 raise ValueError(f"normal_angles: need one per leg ({len(self.legs)}), got {len(normal_angles)}")
             normal_angles = tuple(float(a) for a in normal_angles)
         self.normal_angles = normal_angles
+        if parameters is not None and normal_angles is not None:
+            raise ValueError("design parameters are for models of a file, not derived fixed-orientation models")
+        self.parameters = parameters
         self._frozen = True
+
+    def with_parameters(self, parameters) -> "Manipulator":
+        """The same model whose graphs also take the design parameters theta of ``parameters``
+        (a :class:`casws.design.Design`: ``n``, ``keys`` and ``geometry(model, theta)``)."""
+        return Manipulator(name=self.name, description=self.description, source=self.source, base=self.base,
+                           platform=self.platform, legs=self.legs, joint_limits=self.joint_limits,
+                           orientation=self.orientation, has_w=self.has_w, parameters=parameters)
 
     def __setattr__(self, key, value):
         if getattr(self, "_frozen", False):
@@ -473,31 +526,51 @@ class Manipulator:
         """Fresh symbols ``(u, w)``: u = (x, y), w = (phi,) or empty."""
         return ca.SX.sym("u", 2), ca.SX.sym("w", self.nw)
 
+    @cached_property
+    def _geometry(self) -> Geometry:
+        return Geometry(platform=dict(self.platform), leg_base=tuple(leg.base_xy for leg in self.legs),
+                        leg_min=tuple(leg.min for leg in self.legs), leg_max=tuple(leg.max for leg in self.legs),
+                        limits=tuple((jl.min, jl.max) for jl in self.joint_limits), orientation=self.orientation)
+
+    def geometry(self, theta=None) -> Geometry:
+        """The numbers of the graphs; with ``theta`` (an SX of the design parameters) the varied
+        ones as expressions of it (:meth:`casws.design.Design.geometry`)."""
+        if theta is None:
+            return self._geometry
+        if self.parameters is None:
+            raise ValueError(f"{self.name}: the model declares no design parameters")
+        return self.parameters.geometry(self, theta)
+
     def _rot(self, w):
         if not self.has_w:
             return ca.SX.eye(2)
         c, s = ca.cos(w[0]), ca.sin(w[0])
         return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
 
-    def platform_points_expr(self, u, w) -> dict:
-        """Global positions of the platform joints, transformation (4.15)/(5.2)."""
+    def platform_points_expr(self, u, w, theta=None) -> dict:
+        """Global positions of the platform joints, transformation (4.15)/(5.2).
+
+        ``theta``: the design parameters (SX), for models that declare them
+        (:meth:`geometry`); likewise below.
+        """
         R = self._rot(w)
-        return {n: u + R @ ca.DM(pt) for n, pt in self.platform.items()}
+        return {n: u + R @ _vec(pt) for n, pt in self.geometry(theta).platform.items()}
 
-    def leg_vectors_expr(self, u, w) -> list:
+    def leg_vectors_expr(self, u, w, theta=None) -> list:
         """Leg vectors (platform joint - base joint), global frame; S_i of (3.8) times l_i."""
-        pts = self.platform_points_expr(u, w)
-        return [pts[leg.platform] - ca.DM(leg.base_xy) for leg in self.legs]
+        pts = self.platform_points_expr(u, w, theta)
+        bases = self.geometry(theta).leg_base
+        return [pts[leg.platform] - _vec(b) for leg, b in zip(self.legs, bases)]
 
-    def ik_expr(self, u, w):
+    def ik_expr(self, u, w, theta=None):
         """Explicit inverse kinematics v(u, w), (3.6)/(4.19)/(5.6)."""
-        return ca.vertcat(*[ca.norm_2(d) for d in self.leg_vectors_expr(u, w)])
+        return ca.vertcat(*[ca.norm_2(d) for d in self.leg_vectors_expr(u, w, theta)])
 
     def kinematic_expr(self, u, v, w):
         """Kinematic constraints Phi(u, v, w) = 0, (3.4)/(4.17)/(5.4): v_i^2 - |d_i|^2."""
         return ca.vertcat(*[v[i] ** 2 - ca.sumsqr(d) for i, d in enumerate(self.leg_vectors_expr(u, w))])
 
-    def angle_expr(self, u, w):
+    def angle_expr(self, u, w, theta=None):
         """Passive joint angles (xi_1..xi_n, zeta_1..zeta_n), (3.11)-(3.14).
 
         xi_i is the signed angle from the platform normal N_U (3.9) to S_i,
@@ -511,31 +584,33 @@ class Manipulator:
             n_us = [R @ g_u] * len(self.legs)           # N_U = (-sin phi, cos phi)   (3.9)
         else:
             n_us = [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]    # (3.9) at phi = a
-        legs = self.leg_vectors_expr(u, w)
+        legs = self.leg_vectors_expr(u, w, theta)
         xi = [_signed_angle(n_u, d) for n_u, d in zip(n_us, legs)]      # (3.11), (3.12): scale-free in |d|
         zeta = [_signed_angle(g_u, d) for d in legs]    # (3.13), (3.14)
         return ca.vertcat(*xi), ca.vertcat(*zeta)
 
-    def margin_expr(self, u, w):
+    def margin_expr(self, u, w, theta=None):
         """Signed margins of every inequality constraint, >= 0 when satisfied.
 
         Each in its own unit (length or radian), in the order of
-        :attr:`constraint_names`.
+        :attr:`constraint_names`; g(u, w; theta) with the design parameters
+        ``theta`` (SX) of a model that declares them.
         """
-        v = self.ik_expr(u, w)
+        geo = self.geometry(theta)
+        v = self.ik_expr(u, w, theta)
         out = []
-        for i, leg in enumerate(self.legs):       # (3.5)
-            out += [v[i] - leg.min, leg.max - v[i]]
+        for i in range(len(self.legs)):           # (3.5)
+            out += [v[i] - geo.leg_min[i], geo.leg_max[i] - v[i]]
         if self.joint_limits:
-            xi, zeta = self.angle_expr(u, w)
-            for jl in self.joint_limits:          # (3.15), (3.16)
+            xi, zeta = self.angle_expr(u, w, theta)
+            for jl, (lo, hi) in zip(self.joint_limits, geo.limits):    # (3.15), (3.16)
                 ang = xi[jl.leg_index] if jl.at == "platform" else zeta[jl.leg_index]
                 if jl.min is not None:
-                    out.append(ang - jl.min)
+                    out.append(ang - lo)
                 if jl.max is not None:
-                    out.append(jl.max - ang)
+                    out.append(hi - ang)
         if self.orientation:                      # (2.3)
-            out += [w[0] - self.orientation[0], self.orientation[1] - w[0]]
+            out += [w[0] - geo.orientation[0], geo.orientation[1] - w[0]]
         return ca.vertcat(*out)
 
     def jacobian_expr(self, u, v, w):
@@ -579,6 +654,8 @@ class Manipulator:
         ``margins(u, w) -> m``, ``angles(u, w) -> (xi, zeta)``,
         ``jacobian(u, v, w) -> (A, B)``, ``det_A(u, w) -> det``,
         ``collinearity(u, w) -> ab``, ``joints(u, w) -> pts`` (2 x n_platform).
+        A model with design parameters also has ``margins_theta(u, w, theta) -> m``
+        and ``margin_derivatives(u, w, theta) -> (m, m_u, m_w, m_theta)``.
         """
         u, w = self.symbols()
         v = ca.SX.sym("v", len(self.legs))
@@ -586,7 +663,18 @@ class Manipulator:
         a, b = self.jacobian_expr(u, v, w)
         pts = self.platform_points_expr(u, w)
         F = ca.Function
-        return {
+        extra = {}
+        if self.parameters is not None:
+            # g(u, w; theta) and its derivatives for the design gradients (casws.gradient)
+            th = ca.SX.sym("theta", self.parameters.n)
+            m = self.margin_expr(u, w, th)
+            extra = {
+                "margins_theta": F("margins_theta", [u, w, th], [m], ["u", "w", "theta"], ["m"]),
+                "margin_derivatives": F("margin_derivatives", [u, w, th],
+                                        [m, ca.jacobian(m, u), ca.jacobian(m, w), ca.jacobian(m, th)],
+                                        ["u", "w", "theta"], ["m", "m_u", "m_w", "m_theta"]),
+            }
+        return {**extra, 
             "ik": F("ik", [u, w], [self.ik_expr(u, w)], ["u", "w"], ["v"]),
             "kinematics": F("kinematics", [u, v, w], [self.kinematic_expr(u, v, w)], ["u", "v", "w"], ["Phi"]),
             "margins": F("margins", [u, w], [self.margin_expr(u, w)], ["u", "w"], ["m"]),

@@ -36,13 +36,14 @@ import itertools
 import json
 import math
 import os
-import re
 import sys
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from .design import leaf, parse_value, resolve_key, set_leaf
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
+from .expr import ExprError, parse_number
 from .workspaces import CLASS_OPTIONS, CLASSES, add_class_arguments, check_spec, class_arguments
 
 __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
@@ -50,12 +51,6 @@ __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
 SCHEMA = "casws.sweep/1"
 METHODS = ("chord", "ray")
 SOLVERS = ("lfopc", "ipopt")
-_SIDE = ("min", "max")
-_RAW_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-_KEY_HINT = ("a leg limit (l1.max), a joint limit (xi1.min, zeta2.max), phi.min/phi.max, a joint coordinate "
-             "(base.A.x) or a numeric leaf by its path (triangle.r1, legs[0].max)")
-
-
 class SweepError(ValueError):
     """Bad sweep input that is not about the model file (``--workers``, ``--dask``, ``--workspace``)."""
 
@@ -85,88 +80,6 @@ class Vary:
     labels: tuple
 
 
-# ----------------------------------------------------------------- keys
-def _numeric(value) -> bool:
-    """A YAML number or a number expression of the model syntax (``sqrt(2)``, ``-90deg``)."""
-    from .expr import ExprError, parse_number
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        return False
-    try:
-        parse_number(value)
-    except ExprError:
-        return False
-    return True
-
-
-def _raw_path(data, key):
-    """The path of ``key`` read as a path in the file (``legs[0].max``), or None."""
-    parts, pos = [], 0
-    while pos < len(key):
-        m = _RAW_PART.match(key, pos)
-        if m is None:
-            return None
-        parts.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
-        pos = m.end()
-        if pos < len(key) and key[pos] == ".":
-            pos += 1
-            if pos == len(key):
-                return None
-    node = data
-    for part in parts:
-        if isinstance(part, int) and isinstance(node, list) and part < len(node):
-            node = node[part]
-        elif isinstance(part, str) and isinstance(node, dict) and part in node:
-            node = node[part]
-        else:
-            return None
-    return tuple(parts) if parts and _numeric(node) else None
-
-
-def _alias_path(data, key, src):
-    """The path of a short key (``l1.max``, ``xi1.min``, ``phi.max``, ``base.A.x``), or None."""
-    legs = data.get("legs") if isinstance(data.get("legs"), list) else []
-    names = [leg.get("name") if isinstance(leg, dict) else None for leg in legs]
-    head, _, side = key.rpartition(".")
-    if side in _SIDE and head in names:
-        return ("legs", names.index(head), side)
-    m = re.fullmatch(r"(xi|zeta)(\d+)", head)
-    if side in _SIDE and m:
-        k = int(m.group(2))
-        if not 1 <= k <= len(names):
-            raise ModelError(src, key, f"no leg {k} (the model has {len(names)} legs)")
-        at = "platform" if m.group(1) == "xi" else "base"
-        for j, jl in enumerate(data.get("joint_limits") or []):
-            if isinstance(jl, dict) and jl.get("leg") == names[k - 1] and jl.get("at") == at:
-                if side not in jl:
-                    raise ModelError(src, key, f"the model gives no {side} for this joint limit (nothing to vary)")
-                return ("joint_limits", j, side)
-        raise ModelError(src, key, f"the model has no joint limit on leg {names[k - 1]!r} at the {at}")
-    if head == "phi" and side in _SIDE:
-        if not isinstance(data.get("orientation"), list):
-            raise ModelError(src, key, "the model gives no orientation limits (nothing to vary)")
-        return ("orientation", _SIDE.index(side))
-    parts = key.split(".")
-    if len(parts) == 3 and parts[0] in ("base", "platform") and parts[2] in ("x", "y"):
-        joints = data.get(parts[0])
-        if isinstance(joints, dict) and parts[1] in joints:
-            return (parts[0], parts[1], "xy".index(parts[2]))
-    return None
-
-
-def _leaf(data, path):
-    node = data
-    for part in path:
-        node = node[part]
-    return node
-
-
-def _set_leaf(data, path, value):
-    node = data
-    for part in path[:-1]:
-        node = node[part]
-    node[path[-1]] = value
-
-
 def parse_vary(text, data, source="<dict>") -> Vary:
     """Parse one ``KEY=VALUES`` against the model data.
 
@@ -185,7 +98,6 @@ def parse_vary(text, data, source="<dict>") -> Vary:
     ModelError
         ``<source>: <key>: <what is wrong>``.
     """
-    from .expr import ExprError, parse_number
     src = str(source)
     if isinstance(text, str):
         key, eq, rest = text.partition("=")
@@ -196,11 +108,9 @@ def parse_vary(text, data, source="<dict>") -> Vary:
     else:
         key, specs = text
         specs = [s.strip() if isinstance(s, str) else s for s in specs]
-    path = _alias_path(data, key, src) or _raw_path(data, key)
-    if path is None:
-        raise ModelError(src, key, f"not a numeric parameter of the model; vary {_KEY_HINT}")
+    path = resolve_key(data, key, src)
     try:
-        nominal = parse_number(_leaf(data, path))
+        nominal = parse_number(leaf(data, path))
     except (ExprError, TypeError) as exc:
         raise ModelError(src, key, f"the model's value is not a number ({exc})") from None
     if not specs or specs == [""]:
@@ -209,31 +119,9 @@ def parse_vary(text, data, source="<dict>") -> Vary:
     for spec in specs:
         if spec == "":
             raise ModelError(src, key, "empty value in the list")
-        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
-            value, spec = float(spec), f"={spec}"
-        elif spec == "0":
-            value = nominal
-        elif spec.endswith("%"):
-            try:
-                pct = float(spec[:-1])
-            except ValueError:
-                raise ModelError(src, key, f"bad relative value {spec!r} (write e.g. -25% or +10%)") from None
-            if pct != 0 and nominal == 0:
-                raise ModelError(src, key, f"a relative change {spec} of the nominal value 0 changes nothing; "
-                                           "give absolute values (=VALUE)")
-            value = nominal * (1 + pct / 100)
-        elif spec.startswith("="):
-            try:
-                value = parse_number(spec[1:])
-            except ExprError as exc:
-                raise ModelError(src, key, f"bad absolute value {spec!r} ({exc})") from None
-        else:
-            raise ModelError(src, key, f"ambiguous value {spec!r}: write a relative change with % (+10%), "
-                                       "an absolute value with = (=2.5), or 0 for the nominal value")
-        if not math.isfinite(value):
-            raise ModelError(src, key, f"value {spec!r} is not finite")
-        values.append(float(value))
-        labels.append(spec)
+        value, label = parse_value(spec, nominal, key, src)
+        values.append(value)
+        labels.append(label)
     return Vary(key, path, float(nominal), tuple(values), tuple(labels))
 
 
@@ -602,7 +490,7 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     for index, values in enumerate(combos):
         d = copy.deepcopy(data)
         for v, x in zip(varies, values):
-            _set_leaf(d, v.path, x)
+            set_leaf(d, v.path, x)
         design_src = f"{src} (design {index})"
         try:
             model_from_dict(d, source=design_src)      # an invalid design is a row at once, never dispatched
