@@ -129,6 +129,9 @@ class Workspace:
         The orientation data of the class (:mod:`casws.workspaces`):
         ``{"phi": PHI}`` (constant), ``{"phi_range": [MIN, MAX]}`` (inclusive,
         total; dextrous: the whole circle), None (maximal); radians.
+    gradient : dict or None
+        ``{key: dA/dkey}`` when it was computed and stored (``python -m casws.trace
+        --gradient``, :meth:`area_gradient`); written to the JSON only when set.
     """
 
     model: str
@@ -143,6 +146,7 @@ class Workspace:
     base: dict = field(default_factory=dict)
     options: dict = field(default_factory=dict)
     orientation: dict | None = None
+    gradient: dict | None = None
 
     # -------------------------------------------------------------- summary
     @property
@@ -189,6 +193,32 @@ class Workspace:
                 w += winding(lp.xy, pts)
         return w > 0
 
+    def area_gradient(self, params, details=False, allow_incomplete=False):
+        """dA/dtheta of this traced workspace with respect to design parameters.
+
+        Parameters
+        ----------
+        params : casws.design.Design
+            The design parameters of this result's model (or a model that declares them).
+        details : bool
+            Return the :class:`casws.gradient.AreaGradient` (with statistics) instead of the dict.
+        allow_incomplete : bool
+            See :func:`casws.gradient.area_gradient`.
+
+        Returns
+        -------
+        dict
+            ``{key: dA/dkey}``, in the model's units (radians for angles).
+
+        Raises
+        ------
+        casws.gradient.GradientError
+            An unsupported class or an incomplete result (see :mod:`casws.gradient`).
+        """
+        from .gradient import area_gradient
+        g = area_gradient(self, params, allow_incomplete=allow_incomplete)
+        return g if details else dict(g.gradient)
+
     @property
     def workspace_title(self) -> str:
         """The class with its orientation data in degrees, e.g. ``total, phi in [-15, 15] deg``."""
@@ -212,6 +242,8 @@ class Workspace:
         ]
         if not self.loops and self.stats.get("empty"):
             lines.append(f"empty: {self.stats['empty']}")
+        if self.gradient:
+            lines.append("area gradient: " + ", ".join(f"dA/d{k} = {v:.6g}" for k, v in self.gradient.items()))
         if not self.complete:
             lines.append("INCOMPLETE: " + "; ".join(self.missing))
         return "\n".join(lines)
@@ -239,6 +271,7 @@ class Workspace:
             "stats": dict(self.stats),
             "base": {k: list(v) for k, v in self.base.items()},
             "options": dict(self.options),
+            **({} if self.gradient is None else {"gradient": dict(self.gradient)}),
         }
 
     def to_json(self, path) -> None:
@@ -255,7 +288,8 @@ class Workspace:
                    workspace=d.get("workspace", "maximal"), complete=d.get("complete", True),
                    missing=list(d.get("missing", [])), radiating_points=[tuple(p) for p in d.get("radiating_points", [])],
                    stats=dict(d.get("stats", {})), base={k: tuple(v) for k, v in d.get("base", {}).items()},
-                   options=dict(d.get("options", {})), orientation=d.get("orientation"))
+                   options=dict(d.get("options", {})), orientation=d.get("orientation"),
+                   gradient=None if d.get("gradient") is None else dict(d["gradient"]))
 
     @classmethod
     def from_json(cls, path) -> "Workspace":

@@ -36,6 +36,10 @@ def _parser():
     ap.add_argument("--out", default="workspace.json", metavar="result.json", help="JSON result (default workspace.json)")
     ap.add_argument("--plot", default="workspace.png", metavar="figure.png", help="figure (default workspace.png)")
     add_class_arguments(ap)
+    ap.add_argument("--gradient", metavar="KEY[,KEY...]", default=None,
+                    help="also compute the exact area gradient dA/dKEY for these design parameters (keys of "
+                         "casws.sweep: l1.max, xi1.min, phi.max, base.E.x, triangle.r1, ...), written to the JSON "
+                         "as \"gradient\"; chord and ray methods")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr and no summary")
     return ap
 
@@ -60,8 +64,17 @@ def _main(argv=None) -> int:
         workspace, phi, phi_range = class_arguments(args)
     except ValueError as exc:
         return cli_error(exc)
+    design = None
     try:
-        model = load_model(model_path)
+        if args.gradient is not None:
+            from .design import Design
+            if args.method == "grid":
+                return cli_error("--gradient: needs a traced result (--method chord or ray); the grid's boundary "
+                                 "points have no exact active constraints")
+            design = Design.from_file(model_path, [k for k in args.gradient.split(",")])
+            model = design.model
+        else:
+            model = load_model(model_path)
     except ModelError as exc:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
@@ -78,9 +91,17 @@ def _main(argv=None) -> int:
     except TraceError as exc:
         print(f"casws: trace failed: {exc}", file=sys.stderr)
         return 1
+    if design is not None and ws.complete:
+        from .gradient import GradientError
+        try:
+            ws.gradient = ws.area_gradient(design)
+        except GradientError as exc:
+            return cli_error(f"--gradient: {exc}")
     if not args.quiet:
         print(ws.summary())
     if not ws.complete:
+        if design is not None:
+            print("casws: no area gradient: the trace is incomplete", file=sys.stderr)
         # Never write a result that looks complete when it is not.
         print("casws: incomplete trace, missing: " + "; ".join(ws.missing), file=sys.stderr)
         partial = Path(args.out).with_suffix(".incomplete.json")
