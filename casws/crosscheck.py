@@ -14,7 +14,6 @@ the differences (``DIR/crosscheck_differences.png``).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -22,9 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .fileio import save_figure, write_json, write_text
 
 __all__ = ["crosscheck", "write_report", "main"]
 
+SCHEMA = "casws.crosscheck/1"
 AGREE = 1e-6          # |du| at most this fraction of the workspace diameter
 
 
@@ -100,7 +101,7 @@ def write_report(result: dict, out_dir) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = {k: v for k, v in result.items() if k != "workspaces"}
-    (out / "crosscheck.json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_json(out / "crosscheck.json", {"schema": SCHEMA, **doc})
     solvers = result["solvers"]
     fig, ax = plt.subplots(figsize=(6, 6))
     for s, style in zip(solvers, ("-", "--")):
@@ -112,7 +113,7 @@ def write_report(result: dict, out_dir) -> Path:
     ax.set_aspect("equal")
     ax.legend()
     ax.set_title(f"{result['model']}: boundaries by {' and '.join(solvers)}", fontsize=9)
-    fig.savefig(out / "crosscheck_boundaries.png", dpi=120)
+    save_figure(fig, out / "crosscheck_boundaries.png", dpi=120)
     plt.close(fig)
     d = np.array([max(r["du_rel"], 1e-18) for r in result["subproblems"]])
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -122,7 +123,7 @@ def write_report(result: dict, out_dir) -> Path:
     ax.set_xlabel("log10(|du| / diameter)")
     ax.set_ylabel("sub-problems")
     fig.tight_layout()
-    fig.savefig(out / "crosscheck_differences.png", dpi=120)
+    save_figure(fig, out / "crosscheck_differences.png", dpi=120)
     plt.close(fig)
     s = result["summary"]
     a, b = solvers
@@ -148,7 +149,7 @@ def write_report(result: dict, out_dir) -> Path:
             lines.append(f"| {r['index']} | {r['kind']} | {r[a]['status']} | {r[b]['status']} | {r['du_rel']:.3g} | "
                          f"{', '.join(r[a]['active'])} | {', '.join(r[b]['active'])} |")
     md = out / "crosscheck.md"
-    md.write_text("\n".join(lines) + "\n")
+    write_text(md, "\n".join(lines) + "\n")
     return md
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["ModelError", "cli_error", "ArgumentParser", "one_line_warnings", "protect_negative_values"]
+__all__ = ["ModelError", "cli_error", "one_line", "ArgumentParser", "one_line_warnings", "protect_negative_values"]
 
 
 class ModelError(ValueError):
@@ -21,10 +21,23 @@ class ModelError(ValueError):
         super().__init__(f"{self.source}: {keypath}: {what}")
 
 
+#: Longest message printed by :func:`cli_error`; a longer one (a hostile file's value quoted in
+#: it) keeps its start and end around a note of what was cut.
+MAX_MESSAGE = 600
+
+
+def one_line(message, limit: int = MAX_MESSAGE) -> str:
+    """``message`` on one line, whitespace runs as one space, at most about ``limit`` characters."""
+    text = " ".join(str(message).split())
+    if len(text) > limit:
+        cut = len(text) - limit
+        text = f"{text[:limit - 100]} ... ({cut:,} characters cut) ... {text[-100:]}"
+    return text
+
+
 def cli_error(message) -> int:
     """Print ``casws: error: <message>`` on one line to stderr; return exit status 2."""
-    text = " ".join(str(message).split())
-    print(f"casws: error: {text}", file=sys.stderr)
+    print(f"casws: error: {one_line(message)}", file=sys.stderr)
     return 2
 
 

@@ -35,10 +35,10 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-import yaml
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
+from .fileio import MODEL_BYTES, load_yaml
 
 __all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
            "triangle_vertices", "triangle_bc", "main"]
@@ -108,91 +108,15 @@ class JointLimit:
 
 
 # --------------------------------------------------------------------- loading
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate mapping keys (PyYAML silently keeps the last)."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        try:
-            dup = key in seen
-        except TypeError:  # a list or mapping as a key
-            raise yaml.constructor.ConstructorError(
-                None, None, f"mapping keys must be scalars, got {key!r}", key_node.start_mark) from None
-        if dup:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark)
-        seen[key] = True
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def _key_problem(node, path="", seen_nodes=None):
-    """Find the first duplicate or non-scalar mapping key in a composed YAML tree.
-
-    Returns ``(key path, message)`` or None, so that a duplicate such as two
-    ``C`` joints in ``base`` is reported as ``base.C``, not as the whole file.
-    A node reached again through an alias is not walked again (that keeps
-    recursive aliases finite and alias bombs linear; the loader rejects
-    recursion itself).
-    """
-    if seen_nodes is None:
-        seen_nodes = set()
-    if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
-        if id(node) in seen_nodes:
-            return None
-        seen_nodes.add(id(node))
-    if isinstance(node, yaml.MappingNode):
-        seen = set()
-        for key_node, value_node in node.value:
-            if not isinstance(key_node, yaml.ScalarNode):
-                return (path or "(top level)"), "mapping keys must be scalars"
-            key = key_node.value
-            sub = f"{path}.{key}" if path else str(key)
-            if key in seen:
-                mark = key_node.start_mark
-                return sub, f"duplicate key {key!r} (line {mark.line + 1}, column {mark.column + 1})"
-            seen.add(key)
-            found = _key_problem(value_node, sub, seen_nodes)
-            if found:
-                return found
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            found = _key_problem(item, f"{path}[{i}]", seen_nodes)
-            if found:
-                return found
-    return None
-
-
 def load_model(path) -> "Manipulator":
-    """Load and validate a model file.
+    """Load and validate a model file (read under the limits of :func:`casws.fileio.load_yaml`).
 
     Raises
     ------
     ModelError
         Naming the file and the key path of the first problem found.
     """
-    path = Path(path)
-    src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(src, "(file)", f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        found = _key_problem(yaml.compose(text, Loader=yaml.SafeLoader))
-        if found:
-            raise ModelError(src, *found)
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ModelError(src, "(file)", f"not valid YAML: {what}{where}") from None
-    return model_from_dict(data, source=src)
+    return model_from_dict(load_yaml(path, MODEL_BYTES), source=str(path))
 
 
 def _num(src, key, value, *, positive=False):

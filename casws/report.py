@@ -25,7 +25,6 @@ Models are independent and run in parallel on ``--workers`` local processes
 
 from __future__ import annotations
 
-import json
 import os
 import math
 import sys
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
+from .fileio import load_json, write_json, write_text
 from .result import dist_to_polyline
 
 __all__ = ["directed_hausdorff", "model_rows", "class_choice", "class_grid_n", "class_rows", "main"]
@@ -173,19 +173,39 @@ def _model_entry(path, grid_n, classes, fig_dir):
     return rows, grid, (class_rows(path, grid_n, fig_dir=fig_dir) if classes else [])
 
 
-def _cost_order(paths, out):
+def previous_seconds(out) -> dict:
+    """Model -> seconds of the previous report in ``out`` (``report.json``; {} when there is none),
+    read under the limits of :func:`casws.fileio.load_json`.
+
+    Raises
+    ------
+    ModelError
+        ``<out>/report.json: <key path>: <what is wrong>`` for a file that is not a report.
+    """
+    path = Path(out) / "report.json"
+    if not path.exists():
+        return {}
+    doc = load_json(path)
+    src = str(path)
+    if not isinstance(doc, list):
+        raise ModelError(src, "(top level)", "must be a list of models (a casws report)")
+    prev = {}
+    for i, m in enumerate(doc):
+        try:
+            prev[m["model"]] = float(m["grid"]["seconds"] + sum(r["seconds"] for r in m["runs"])
+                                     + sum(r["seconds"] for r in m.get("classes", [])))
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise ModelError(src, f"[{i}]", "not a model of a casws report (model, grid.seconds, runs[].seconds)"
+                             ) from None
+    return prev
+
+
+def _cost_order(paths, prev):
     """Indices of ``paths``, the costliest models first, so that no worker is left with a long
-    model at the end while the others are idle: by the seconds of the previous report in
-    ``out`` where it has the model, else models with a leg at the working point (redundancy,
+    model at the end while the others are idle: by the seconds ``prev`` of the previous report
+    where it has the model, else models with a leg at the working point (redundancy,
     chapter 5: the longest traces) first."""
     from .model import load_model
-    prev = {}
-    try:
-        for m in json.loads((Path(out) / "report.json").read_text()):
-            prev[m["model"]] = (m["grid"]["seconds"] + sum(r["seconds"] for r in m["runs"])
-                                + sum(r["seconds"] for r in m.get("classes", [])))
-    except (OSError, ValueError, KeyError, TypeError):
-        prev = {}
 
     def cost(k):
         stem = Path(paths[k]).stem
@@ -196,7 +216,7 @@ def _cost_order(paths, out):
     return sorted(range(len(paths)), key=cost)
 
 
-def _entries(paths, grid_n, classes, fig_dir, workers):
+def _entries(paths, grid_n, classes, fig_dir, workers, prev):
     """Yield ``(index, (rows, grid, classes))`` per model as they finish, on ``workers``
     local processes (1: in this process).  Models are independent, so they run in parallel."""
     if workers <= 1 or len(paths) <= 1:
@@ -205,7 +225,7 @@ def _entries(paths, grid_n, classes, fig_dir, workers):
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    order = _cost_order(paths, fig_dir)
+    order = _cost_order(paths, prev)
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futs = {pool.submit(_model_entry, paths[k], grid_n, classes, fig_dir): k for k in order}
         for fut in as_completed(futs):
@@ -235,15 +255,16 @@ def main(argv=None) -> int:
                  "to the grid's; Hausdorff distances traced->grid and grid->traced relative to the diameter.", ""]
         paths = [ROOT / "models" / f"{stem}.yaml" if not stem.endswith(".yaml") else Path(stem) for stem in stems]
         from .model import load_model
-        for path in paths:       # bad input before any work, one line
-            try:
+        try:                     # bad input before any work, one line
+            for path in paths:
                 load_model(path)
-            except ModelError as exc:
-                return cli_error(exc)
+            prev = previous_seconds(out)
+        except ModelError as exc:
+            return cli_error(exc)
         workers = args.workers or min(os.cpu_count() or 1, len(paths))
         t0 = time.perf_counter()
         done = {}
-        for k, entry in _entries(paths, args.grid, not args.no_classes, out, workers):
+        for k, entry in _entries(paths, args.grid, not args.no_classes, out, workers, prev):
             done[k] = entry
             print(f"[{len(done)}/{len(stems)}] {stems[k]} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr,
                   flush=True)
@@ -266,8 +287,8 @@ def main(argv=None) -> int:
                              f"{'yes' if r['complete'] else 'NO: ' + '; '.join(r['missing'])[:120]} |")
             lines.append("")
             lines += _class_lines(classes)
-        (out / "report.md").write_text("\n".join(lines) + "\n")
-        (out / "report.json").write_text(json.dumps(doc, indent=1) + "\n")
+        write_text(out / "report.md", "\n".join(lines) + "\n")
+        write_json(out / "report.json", doc)
         print(f"wrote {out / 'report.md'} ({len(stems)} models, {time.perf_counter() - t0:.0f} s)")
         return 0
 

@@ -6,15 +6,17 @@ sum of the signed shoelace areas of the loops.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .errors import ModelError
+from .fileio import load_json, save_figure, write_json
+
 __all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding", "dist_to_polyline",
-           "segment_distances"]
+           "segment_distances", "check_result"]
 
 SCHEMA = "casws.result/1"
 
@@ -275,13 +277,20 @@ class Workspace:
         }
 
     def to_json(self, path) -> None:
-        """Write the ``casws.result/1`` JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1, default=_jsonable) + "\n")
+        """Write the ``casws.result/1`` JSON to ``path`` (atomically, :func:`casws.fileio.write_json`)."""
+        write_json(path, self.to_dict())
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Workspace":
-        if d.get("schema") != SCHEMA:
-            raise ValueError(f"not a {SCHEMA} document (schema {d.get('schema')!r})")
+    def from_dict(cls, d: dict, source="<dict>") -> "Workspace":
+        """The workspace of a ``casws.result/1`` document.
+
+        Raises
+        ------
+        casws.ModelError
+            ``<source>: <key path>: <what is wrong>`` (a ValueError) for a document that does not
+            follow the schema's structure (casws/schemas/result-1.json).
+        """
+        check_result(d, str(source))
         loops = [Loop(component=lp["component"], kind=lp["kind"], closed=lp["closed"],
                       points=[BoundaryPoint(**p) for p in lp["points"]]) for lp in d["loops"]]
         return cls(model=d["model"], method=d["method"], solver=d["solver"], loops=loops,
@@ -293,8 +302,14 @@ class Workspace:
 
     @classmethod
     def from_json(cls, path) -> "Workspace":
-        """Read a ``casws.result/1`` JSON file."""
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        """Read a ``casws.result/1`` JSON file (under the limits of :func:`casws.fileio.load_json`).
+
+        Raises
+        ------
+        casws.ModelError
+            Naming the file and the key path of the first problem found.
+        """
+        return cls.from_dict(load_json(path), source=str(path))
 
     # ----------------------------------------------------------------- plot
     def plot(self, ax=None, *, fill=True, labels=True):
@@ -352,15 +367,88 @@ class Workspace:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         fig, ax = plt.subplots(figsize=(6, 6))
-        self.plot(ax)
-        fig.tight_layout()
-        fig.savefig(path, dpi=130)
-        plt.close(fig)
+        try:
+            self.plot(ax)
+            fig.tight_layout()
+            save_figure(fig, path, dpi=130)
+        finally:
+            plt.close(fig)
 
 
-def _jsonable(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+# ------------------------------------------------------------ reading back
+def _need(ok, src, key, what):
+    if not ok:
+        raise ModelError(src, key, what)
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_point(p, src, key):
+    _need(isinstance(p, dict), src, key, "must be an object (a boundary point)")
+    for name in ("x", "y"):
+        _need(_is_num(p.get(name)), src, f"{key}.{name}", f"must be a finite number, got {p.get(name)!r}")
+    extra = set(p) - _POINT_KEYS
+    _need(not extra, src, f"{key}.{min(extra) if extra else ''}", "unknown key")
+    _need(p.get("phi") is None or _is_num(p["phi"]), src, f"{key}.phi", "must be a finite number or null")
+    legs = p.get("legs", [])
+    _need(isinstance(legs, list) and all(_is_num(v) for v in legs), src, f"{key}.legs", "must be a list of numbers")
+    active = p.get("active", [])
+    _need(isinstance(active, list) and all(isinstance(v, str) for v in active), src, f"{key}.active",
+          "must be a list of constraint names")
+    for flag in ("bifurcation", "pi_point"):
+        _need(isinstance(p.get(flag, False), bool), src, f"{key}.{flag}", "must be true or false")
+    _need(p.get("label") is None or isinstance(p["label"], str), src, f"{key}.label", "must be text or null")
+
+
+_POINT_KEYS = {"x", "y", "phi", "legs", "active", "bifurcation", "label", "pi_point"}
+
+
+def check_result(d, src="<dict>") -> None:
+    """Check the structure of a ``casws.result/1`` document (what :meth:`Workspace.from_dict` reads),
+    in time linear in its size.
+
+    Raises
+    ------
+    casws.ModelError
+        ``<src>: <key path>: <what is wrong>``.
+    """
+    _need(isinstance(d, dict), src, "(top level)", f"must be a {SCHEMA} object, got {type(d).__name__}")
+    _need(d.get("schema") == SCHEMA, src, "schema", f"not a {SCHEMA} document (schema {d.get('schema')!r})")
+    for name in ("model", "method", "solver"):
+        _need(isinstance(d.get(name), str), src, name, "must be text")
+    _need(isinstance(d.get("workspace", "maximal"), str), src, "workspace", "must be text")
+    _need(isinstance(d.get("complete", True), bool), src, "complete", "must be true or false")
+    missing = d.get("missing", [])
+    _need(isinstance(missing, list) and all(isinstance(m, str) for m in missing), src, "missing",
+          "must be a list of text")
+    for name in ("stats", "options"):
+        _need(isinstance(d.get(name, {}), dict), src, name, "must be an object")
+    _need(d.get("orientation") is None or isinstance(d["orientation"], dict), src, "orientation",
+          "must be an object or null")
+    pairs = [("radiating_points", i, v) for i, v in enumerate(_as_list(d, "radiating_points", src))]
+    base = d.get("base", {})
+    _need(isinstance(base, dict), src, "base", "must be an object")
+    pairs += [("base", k, v) for k, v in base.items()]
+    for name, k, v in pairs:
+        key = f"{name}[{k}]" if isinstance(k, int) else f"{name}.{k}"
+        _need(isinstance(v, list) and len(v) == 2 and all(_is_num(t) for t in v), src, key,
+              "must be a point [x, y] of two finite numbers")
+    for i, lp in enumerate(_as_list(d, "loops", src, required=True)):
+        key = f"loops[{i}]"
+        _need(isinstance(lp, dict), src, key, "must be an object (a loop)")
+        _need(isinstance(lp.get("component"), int) and not isinstance(lp.get("component"), bool), src,
+              f"{key}.component", "must be an integer")
+        _need(lp.get("kind") in ("outer", "void"), src, f"{key}.kind", f"must be 'outer' or 'void', got {lp.get('kind')!r}")
+        _need(isinstance(lp.get("closed"), bool), src, f"{key}.closed", "must be true or false")
+        for j, p in enumerate(_as_list(lp, "points", src, required=True, prefix=f"{key}.")):
+            _check_point(p, src, f"{key}.points[{j}]")
+
+
+def _as_list(d, name, src, required=False, prefix=""):
+    if name not in d:
+        _need(not required, src, f"{prefix}{name}", "missing required key")
+        return []
+    _need(isinstance(d[name], list), src, f"{prefix}{name}", "must be a list")
+    return d[name]

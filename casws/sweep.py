@@ -33,7 +33,6 @@ import csv
 import inspect
 import io
 import itertools
-import json
 import math
 import os
 import sys
@@ -44,6 +43,7 @@ from pathlib import Path
 from .design import leaf, parse_value, resolve_key, set_leaf
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
+from .fileio import save_figure, write_json, write_text
 from .workspaces import CLASS_OPTIONS, CLASSES, add_class_arguments, check_spec, class_arguments
 
 __all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
@@ -204,13 +204,13 @@ class Sweep:
             if res is not None:
                 # A result that is not complete must never look complete.
                 name = f"design_{row['design']:03d}" + ("" if row["complete"] else ".incomplete") + ".json"
-                (out / "designs" / name).write_text(json.dumps(res, indent=1) + "\n")
+                write_json(out / "designs" / name, res)
                 row["result"] = f"designs/{name}"
-        (out / "sweep.csv").write_text(self.csv_text())
+        write_text(out / "sweep.csv", self.csv_text())
         written.append(out / "sweep.csv")
         doc = self.to_dict()
         doc["figure"] = "sweep.png" if len(self.varies) <= 2 else None
-        (out / "sweep.json").write_text(json.dumps(doc, indent=1) + "\n")
+        write_json(out / "sweep.json", doc)
         written.append(out / "sweep.json")
         if len(self.varies) <= 2:
             self.save_figure(out / "sweep.png")
@@ -249,8 +249,10 @@ class Sweep:
         fig.suptitle(f"{self.model} ({self.workspace}, {self.method}/{self.solver})\n{axes_text}; "
                      "+ radiating point", fontsize=9)
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            save_figure(fig, path, dpi=110)
+        finally:
+            plt.close(fig)
 
 
 def _panel_size(results, nc, nr, height=3.0):
@@ -426,8 +428,8 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     SweepError
         Bad ``workers``, ``dask`` or ``workspace``.
     """
-    import yaml
-    from .model import load_model, model_from_dict
+    from .fileio import MODEL_BYTES, load_yaml
+    from .model import model_from_dict
     from .tracing import TraceOptions, trace_workspace
     if method not in METHODS:
         raise SweepError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
@@ -443,8 +445,8 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise SweepError(f"--workers: must be a positive integer, got {workers!r}")
     src = str(model)
-    base_model = load_model(src)                       # validates the file, with its error messages
-    data = yaml.safe_load(Path(src).read_text(encoding="utf-8"))
+    data = load_yaml(src, MODEL_BYTES)                 # read once, under the limits of casws.fileio
+    base_model = model_from_dict(copy.deepcopy(data), source=src)     # validates it, with its messages
     if isinstance(vary, str):
         vary = [vary]
     elif isinstance(vary, dict):

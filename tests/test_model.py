@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -571,6 +572,24 @@ BAD = [
                          ALIAS_BOMB), "description", "must be text"),
     ("top-level-list", ("text", "- 1\n- 2\n"), "(top level)", "must be a mapping"),
     ("top-level-scalar", ("text", "hello\n"), "(top level)", "must be a mapping"),
+    # hostile files (casws.fileio): bounded reads and parses, never a traceback
+    ("deep-flow-5000", ("text", "name: x\nbase: {A: [0, 0]}\nlegs: " + "[" * 5000 + "]" * 5000 + "\n"), "(file)",
+     "nested too deeply"),
+    ("deep-flow-33", ("text", "name: x\nbase: {A: [0, 0]}\nlegs: " + "[" * 33 + "]" * 33 + "\n"), "(file)",
+     "nested too deeply: more than 32 levels"),
+    ("deep-block-40", ("text", "".join(" " * i + f"k{i}:\n" for i in range(40)) + " " * 40 + "x: 1\n"), "(file)",
+     "nested too deeply"),
+    ("deep-in-value", (V, "orientation: [-90deg, 90deg]", "orientation: " + "[" * 40 + "]" * 40), "(file)",
+     "nested too deeply"),
+    ("too-many-values", (V, "description: a valid model that malformed-input tests break one piece at a time",
+                         "description: [" + ", ".join(["1"] * 10_001) + "]"), "(file)", "too many values"),
+    ("too-many-aliases", (V, "description: a valid model that malformed-input tests break one piece at a time",
+                          "description: [&a 1, " + ", ".join(["*a"] * 10_000) + "]"), "(file)", "too many values"),
+    ("too-large-1MB", ("text", "name: x\n#" + "a" * 1_000_000 + "\n"), "(file)",
+     "too large: 1,000,010 bytes (the limit is 1,000,000 bytes)"),
+    ("too-large-50MB-one-character", ("bytes", b"a" * 50_000_000), "(file)", "too large: 50,000,000 bytes"),
+    ("fifo", ("fifo",), "(file)", "not a regular file"),
+    ("device", ("path", "/dev/zero"), "(file)", "not a regular file"),
     # missing keys
     ("missing-name", (V, "name: test-good\n", ""), "name", "missing required key"),
     ("missing-base", (V, BASE + "\n", ""), "base", "missing required key"),
@@ -693,6 +712,10 @@ def write_bad(model_writer, how):
         return model_writer.dir / how[1] if how[1] != "." else model_writer.dir
     if kind == "bytes":
         return model_writer.bytes(how[1])
+    if kind == "fifo":
+        path = model_writer.dir / "fifo.yaml"
+        os.mkfifo(path)                   # opening it to read must not wait for a writer
+        return path
     if kind == "text":
         return model_writer.text(how[1])
     return model_writer.variant(how[1], how[2], base="triangle" if kind == T else "platform")
@@ -725,6 +748,16 @@ def test_malformed_input_rejected(model_writer, capsys, how, keypath, fragment):
     assert errtext.count("\n") == 1 and errtext.endswith("\n"), errtext
     assert errtext.startswith(f"casws: error: {path}: {keypath}: "), errtext
     assert fragment in errtext and "Traceback" not in errtext
+
+
+def test_long_message_is_cut_to_one_short_line(model_writer, capsys):
+    """A hostile value quoted in the message (800 kB) is cut: the line keeps its start and end."""
+    path = model_writer.variant("name: test-good", "name: " + "x_" * 400_000)
+    assert main([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and len(err) < 800, len(err)
+    assert err.startswith(f"casws: error: {path}: name: must be letters, digits and '-', got 'x_x_")
+    assert "(799," in err and "characters cut)" in err
 
 
 @pytest.mark.parametrize("how, keypath", [
