@@ -297,3 +297,70 @@ def fresh_queue(monkeypatch, tmp_path):
 # ============================================================================
 # END build-queue fixture
 # ============================================================================
+
+
+# ============================================================================
+# BEGIN schema validation (issue 14): every JSON document a test produces
+# ============================================================================
+
+import json as _json
+
+
+@functools.lru_cache(maxsize=None)
+def _validator(schema_id):
+    import jsonschema
+    from casws.schemas import load_schema
+    schema = load_schema(schema_id)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
+
+
+def validate_document(doc, schema_id=None, where="document"):
+    """Validate a JSON document casws wrote against its schema in casws/schemas (by its ``schema``
+    key, or ``schema_id``); an AssertionError lists every violation."""
+    from casws.schemas import schema_of
+    schema_id = schema_id or schema_of(doc)
+    assert schema_id is not None, f"{where}: names no casws schema"
+    errors = sorted(_validator(schema_id).iter_errors(doc), key=lambda e: list(e.absolute_path))
+    assert not errors, f"{where} does not follow {schema_id}:\n" + "\n".join(
+        f"  {'/'.join(map(str, e.absolute_path)) or '(top)'}: {e.message[:300]}" for e in errors[:10])
+
+
+def validate_json_files(folder):
+    """Validate every JSON file under ``folder`` that casws wrote (a ``schema`` key naming a casws
+    schema, or ``report.json``); every ``.json`` file there must at least be valid JSON (no truncated
+    document). Returns the number of documents validated."""
+    from casws.schemas import schema_of
+    n = 0
+    for path in sorted(Path(folder).rglob("*.json")):
+        if not path.is_file():
+            continue
+        try:
+            doc = _json.loads(path.read_text(encoding="utf-8"))
+        except ValueError as exc:
+            raise AssertionError(f"{path}: not valid JSON ({exc}): a truncated document?") from None
+        schema_id = schema_of(doc, path.name)
+        if schema_id is not None:
+            validate_document(doc, schema_id, where=str(path))
+            n += 1
+    return n
+
+
+@pytest.fixture(autouse=True)
+def _json_documents_follow_their_schemas(request):
+    """After each test with a tmp_path: every JSON document written there follows its schema."""
+    check = "tmp_path" in request.fixturenames and request.node.get_closest_marker("hostile_files") is None
+    tmp = request.getfixturevalue("tmp_path") if check else None     # torn down after this fixture
+    yield
+    if tmp is not None:
+        validate_json_files(tmp)
+
+
+@pytest.fixture(scope="session")
+def validate():
+    """``validate(doc, schema_id=None)``: :func:`validate_document`, for documents not written to a file."""
+    return validate_document
+
+# ============================================================================
+# END schema validation
+# ============================================================================
