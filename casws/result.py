@@ -334,12 +334,14 @@ class Workspace:
                 verts += list(xy) + [xy[0]]
                 codes += [MPath.MOVETO] + [MPath.LINETO] * (len(xy) - 1) + [MPath.CLOSEPOLY]
             ax.add_patch(PathPatch(MPath(np.array(verts), codes), facecolor="#9ecae1", edgecolor="none", alpha=0.8))
-        for lp in self.loops:
+        for i, lp in enumerate(self.loops):
             xy = lp.xy
             if len(xy) == 0:
                 continue
             line = np.vstack([xy, xy[:1]]) if lp.closed else xy
-            ax.plot(line[:, 0], line[:, 1], "-", color="#08519c" if lp.kind == "outer" else "#a50f15", lw=0.8)
+            # gid: the loop's element in an SVG export (casws.export)
+            ax.plot(line[:, 0], line[:, 1], "-", color="#08519c" if lp.kind == "outer" else "#a50f15", lw=0.8,
+                    gid=f"loop-{i}-{lp.kind}")
             ax.plot(xy[:, 0], xy[:, 1], ".", color="k", ms=2)
         for p in self.bifurcation_points:
             ax.plot(p.x, p.y, "o", color="#d62728", ms=4)
@@ -362,7 +364,8 @@ class Workspace:
         return ax
 
     def save_plot(self, path) -> None:
-        """Plot to an image file (non-interactive backend)."""
+        """Plot to an image file, atomically: PNG, or SVG and PDF as vector graphics (the format
+        by the extension).  The file's metadata title gives the area in full precision."""
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -370,7 +373,9 @@ class Workspace:
         try:
             self.plot(ax)
             fig.tight_layout()
-            save_figure(fig, path, dpi=130)
+            title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area {self.area!r}" + (
+                "" if self.complete else " INCOMPLETE")
+            save_figure(fig, path, dpi=130, metadata={"Title": title})
         finally:
             plt.close(fig)
 

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
+from .export import check_export_path, export
 from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"
@@ -35,6 +36,10 @@ def _parser():
     ap.add_argument("--ray-step", type=float, default=5.0, metavar="DEG", help="ray increment in degrees (default 5)")
     ap.add_argument("--out", default="workspace.json", metavar="result.json", help="JSON result (default workspace.json)")
     ap.add_argument("--plot", default="workspace.png", metavar="figure.png", help="figure (default workspace.png)")
+    ap.add_argument("--export", action="append", default=[], metavar="FILE",
+                    help="also export the result to FILE, by its extension: .csv (one row per boundary point), "
+                         ".geojson (a Polygon per component, voids as holes), .svg or .pdf (the figure), .dxf "
+                         "(polylines on layers outer and void; needs ezdxf); repeatable")
     add_class_arguments(ap)
     ap.add_argument("--gradient", metavar="KEY[,KEY...]", default=None,
                     help="also compute the exact area gradient dA/dKEY for these design parameters (keys of "
@@ -66,6 +71,7 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     design = None
     try:
+        exports = [check_export_path(p) for p in args.export]
         if args.gradient is not None:
             from .design import Design
             if args.method == "grid":
@@ -75,7 +81,7 @@ def _main(argv=None) -> int:
             model = design.model
         else:
             model = load_model(model_path)
-    except ModelError as exc:
+    except (ModelError, ValueError) as exc:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
         return cli_error(f"--grid: must be at least 3, got {args.grid}")
@@ -104,15 +110,26 @@ def _main(argv=None) -> int:
             print("casws: no area gradient: the trace is incomplete", file=sys.stderr)
         # Never write a result that looks complete when it is not.
         print("casws: incomplete trace, missing: " + "; ".join(ws.missing), file=sys.stderr)
-        partial = Path(args.out).with_suffix(".incomplete.json")
+        partial = incomplete_name(args.out)
         ws.to_json(partial)
         print(f"casws: partial result written to {partial} (complete: false)", file=sys.stderr)
+        for path in exports:
+            path = export(ws, incomplete_name(path))
+            print(f"casws: partial export written to {path}", file=sys.stderr)
         return 1
     ws.to_json(args.out)
     ws.save_plot(args.plot)
+    for path in exports:
+        export(ws, path)
     if not args.quiet:
-        print(f"wrote {args.out} and {args.plot}")
+        print(f"wrote {', '.join(map(str, [args.out, args.plot, *exports]))}")
     return 0
+
+
+def incomplete_name(path) -> Path:
+    """``dir/name.incomplete.ext`` for ``dir/name.ext``: where a file of an incomplete result goes."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.incomplete{path.suffix}")
 
 
 if __name__ == "__main__":
