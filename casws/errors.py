@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 __all__ = ["ModelError", "cli_error", "one_line", "ArgumentParser", "one_line_warnings", "protect_negative_values"]
@@ -42,7 +43,18 @@ def cli_error(message) -> int:
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse with casws's one-line error convention (``casws: error: ...``, exit status 2)."""
+    """argparse with casws's one-line error convention (``casws: error: ...``, exit status 2).
+
+    A command run as ``casws COMMAND`` (the console command) calls itself so in its usage,
+    instead of ``python -m casws.COMMAND``.
+    """
+
+    def __init__(self, *args, prog=None, **kwargs):
+        argv0 = sys.argv[0] if sys.argv else ""
+        if prog and prog.startswith("python -m casws.") and (
+                os.path.basename(argv0) == "casws" or argv0.endswith(os.path.join("casws", "__main__.py"))):
+            prog = "casws " + prog[len("python -m casws."):]
+        super().__init__(*args, prog=prog, **kwargs)
 
     def error(self, message):
         sys.exit(cli_error(f"{self.prog}: {message}"))

@@ -1,0 +1,69 @@
+"""``casws COMMAND ...``: the console command, one entry for every command line of casws.
+
+``casws trace ...`` runs the same code as ``python -m casws.trace ...`` (each
+command's ``main(argv)``), and so on for every command below; ``casws
+optimize`` is there when casws has its optimize module.  ``casws --help``
+lists the commands, ``casws --version`` prints the version.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import sys
+
+from . import __version__
+from .errors import cli_error
+
+__all__ = ["COMMANDS", "commands", "main"]
+
+#: command -> (module, what it does); a command whose module is not there is left out.
+COMMANDS = {
+    "trace": ("casws.trace", "trace the complete workspace of a model (JSON result, figure, exports)"),
+    "model": ("casws.model", "summary of a model, or legs, margins and det A at a pose"),
+    "sweep": ("casws.sweep", "trace every combination of varied model parameters, in parallel"),
+    "report": ("casws.report", "every model, method and solver against the grid reference"),
+    "crosscheck": ("casws.crosscheck", "every sub-problem of a trace through both solvers"),
+    "grid": ("casws.grid", "the discretization method with exact membership (the reference)"),
+    "export": ("casws.export", "a result file to CSV, GeoJSON, SVG, PDF or DXF"),
+    "optimize": ("casws.optimize", "optimize a design"),
+}
+
+
+def commands() -> dict:
+    """The commands whose module this casws has (``optimize`` only when casws/optimize exists)."""
+    return {name: spec for name, spec in COMMANDS.items() if importlib.util.find_spec(spec[0]) is not None}
+
+
+def _help(cmds) -> str:
+    width = max(map(len, cmds))
+    lines = ["usage: casws COMMAND [ARGS ...]", "       casws COMMAND --help | casws --version", "",
+             "Workspaces of planar parallel manipulators (the optimization approach: ray and chord methods).", "",
+             "commands (each the same as python -m casws.COMMAND):"]
+    lines += [f"  {name:<{width}}  {what}" for name, (_, what) in cmds.items()]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """Dispatch ``argv`` (default ``sys.argv[1:]``) to a command's ``main``; returns its exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cmds = commands()
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(_help(cmds), file=sys.stdout if argv else sys.stderr)
+        return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        print(f"casws {__version__}")
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in cmds:
+        return cli_error(f"casws: unknown command {name!r} (commands: {', '.join(cmds)}; casws --help)")
+    try:
+        return importlib.import_module(cmds[name][0]).main(rest)
+    except BrokenPipeError:               # casws ... | head: the reader is gone, nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141                        # 128 + SIGPIPE, as a shell reports it
+
+
+if __name__ == "__main__":
+    sys.exit(main())
