@@ -2,7 +2,8 @@
 
 A document that names its schema (``"schema": "casws.result/1"``) has it in
 ``<name>-<version>.json`` here: ``result-1.json``, ``sweep-1.json``,
-``crosscheck-1.json`` (and ``optimize-1.json`` for ``casws.optimize/1``).
+``crosscheck-1.json``, ``designs-1.json`` and ``campaign-1.json`` (the scripts
+random_designs.py and campaign.py), and ``optimize-1.json`` for ``casws.optimize/1``.
 ``report-1.json`` is the schema of ``report.json``, a list that names none.
 """
 
