@@ -29,9 +29,13 @@ leaves unused; it takes the jobs in the order they were sent, one at a time
 (the first one lands soonest), rebuilds each job's functions from their
 serialized form (or from a *recipe*: a module function and JSON arguments,
 for functions that are costly to construct), C-generates them, compiles
-them and moves the library into the cache.  When the run ends first, the
-build process finishes its queue and then exits, so the libraries are there
-for the next run.  A build that is waited for (``idle=False``) runs in the
+them and moves the library into the cache.  When the run ends first (in
+whatever way: normally, by an exception, by a signal, or its worker pool shut
+down), the build process finishes its queue and then exits, so the libraries
+are there for the next run; it never waits forever: it exits when its queue is
+empty and no live run is attached, after ``CASWS_BUILD_IDLE`` seconds with
+nothing to do, and at the latest ``CASWS_BUILD_DRAIN`` seconds after its run
+ended (:class:`_Lifetime`); one compiler runs at most :data:`COMPILE_TIMEOUT` s.  A build that is waited for (``idle=False``) runs in the
 caller at normal priority, and waiting for a held-back job sends it at once.
 
 The cache is ``$CASWS_CACHE`` if set, else ``$XDG_CACHE_HOME/casws`` or
@@ -57,6 +61,7 @@ import os
 import queue
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -275,12 +280,15 @@ class Swapping:
 
 
 def _set_idle():
-    """This process (and what it starts) at idle priority: ``SCHED_IDLE``, else nice 19; with
-    ``sched_autogroup``, its session's group at nice 19 too (a new session is a new group, which
-    would otherwise compete with the run's group as an equal whatever the priority inside it)."""
+    """The calling thread (and what it starts) at idle priority: ``SCHED_IDLE``, else nice 19 (both
+    per thread on Linux); with
+    ``sched_autogroup``, its session's group at nice 19 too when the process leads its session (a new
+    session is a new group, which would otherwise compete with the run's group as an equal whatever
+    the priority inside it; the group of a session it does not lead, its caller's, is left alone)."""
     try:
-        with open("/proc/self/autogroup", "w") as fh:
-            fh.write("19")
+        if os.getsid(0) == os.getpid():           # only a session of its own: never its caller's
+            with open("/proc/self/autogroup", "w") as fh:
+                fh.write("19")
     except OSError:
         pass
     try:
@@ -304,20 +312,45 @@ def _codegen(functions, tmp: str, cname: str):
         os.chdir(cwd)
 
 
-def _build_here(functions, d: Path, name: str, flags, cc: str) -> None:
+#: Longest a compiler may run for one library (seconds): no build waits forever.
+COMPILE_TIMEOUT = 600.0
+
+
+def _compile(cmd, tmp: str, stop=None) -> None:
+    """Run the compiler ``cmd``; raise on failure, after :data:`COMPILE_TIMEOUT` s, or as soon
+    as ``stop()`` is true (the compiler is then killed)."""
+    end = time.monotonic() + COMPILE_TIMEOUT
+    with open(Path(tmp) / "cc.err", "w+") as err:      # a file, not a pipe: never full, never blocking
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
+        while True:
+            try:
+                status = proc.wait(timeout=0.25)
+                break
+            except subprocess.TimeoutExpired:
+                if time.monotonic() > end or (stop is not None and stop()):
+                    proc.kill()
+                    proc.wait()
+                    raise RuntimeError("compiler stopped: " + ("the build process's time after its run ended "
+                                       "is over" if stop is not None and stop() else
+                                       f"it ran longer than {COMPILE_TIMEOUT:g} s")) from None
+        if status != 0:
+            err.seek(0)
+            raise RuntimeError(f"compiler exit status {status}: {err.read()[-1500:]}")
+
+
+def _build_here(functions, d: Path, name: str, flags, cc: str, stop=None) -> None:
     """C-generate ``functions`` and compile them into ``d/<name>.so`` (atomically), in this
-    process; on failure the reason goes to ``d/<name>.log`` and the exception is raised."""
+    process; on failure the reason goes to ``d/<name>.log`` and the exception is raised.
+    ``stop``: a callable, true when the build must end now (:func:`_compile`)."""
     d.mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.mkdtemp(dir=d, prefix="build-")
+    _BUILD_DIRS.add(str(d))
+    tmp = tempfile.mkdtemp(dir=d, prefix=f"build-{os.getpid()}-")
     lib, log = d / f"{name}.so", d / f"{name}.log"
     try:
         cname = f"{name}.c"
         _codegen(functions, tmp, cname)
         tmp_lib = Path(tmp) / f"{name}.so"
-        r = subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", str(tmp_lib), str(Path(tmp) / cname), "-lm"],
-                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"compiler exit status {r.returncode}: {r.stderr[-1500:]}")
+        _compile([cc, *flags, "-shared", "-fPIC", "-o", str(tmp_lib), str(Path(tmp) / cname), "-lm"], tmp, stop)
         os.replace(tmp_lib, lib)
         log.unlink(missing_ok=True)
     except BaseException as exc:
@@ -338,16 +371,89 @@ def _job_functions(job):
     return [ca.Function.deserialize(t) for t in job["functions"]]
 
 
-def _build_job(job) -> None:
+def _build_job(job, stop=None) -> None:
     """Build one job (a dict: ``dir``, ``name``, ``flags``, ``cc`` and its functions or recipe)
     here; on failure the reason is in its log and the exception is raised."""
-    _build_here(lambda: _job_functions(job), Path(job["dir"]), job["name"], job["flags"], job["cc"])
+    _build_here(lambda: _job_functions(job), Path(job["dir"]), job["name"], job["flags"], job["cc"], stop)
 
 
-def _serve() -> int:
-    """The build process: jobs (paths of JSON files, one per line on stdin) one at a time, in
-    order, until stdin closes and the queue is empty."""
+def _env_seconds(name: str, default: float) -> float:
+    try:
+        return max(0.0, float(os.environ.get(name, default)))
+    except ValueError:
+        return default
+
+
+class _Lifetime:
+    """When the build process ends (:func:`_serve`).
+
+    Its run has *ended* once stdin is closed (the run ended, whatever the way, or let it go) or
+    the process that started it is no longer its parent (the run is gone while another process
+    holds the pipe open).  The build process exits when nothing is queued or building and the
+    run has ended, or when it has had nothing to do for ``CASWS_BUILD_IDLE`` seconds (default
+    120: a live run that sends more later gets a new build process), and, whatever is left,
+    ``CASWS_BUILD_DRAIN`` seconds (default 120) after its run ended.
+    """
+
+    def __init__(self, parent: int):
+        self.parent, self.eof = parent, threading.Event()
+        self.idle, self.drain = _env_seconds("CASWS_BUILD_IDLE", 120.0), _env_seconds("CASWS_BUILD_DRAIN", 120.0)
+        self.ended = None
+        self.busy = time.monotonic()          # when the last job was queued or finished
+        self.pending = 0                      # jobs queued or building
+        self.lock = threading.Lock()
+        self.current = None                   # the job building
+
+    def run_ended(self) -> bool:
+        if self.ended is None and (self.eof.is_set() or os.getppid() != self.parent):
+            self.ended = time.monotonic()
+        return self.ended is not None
+
+    def stop(self) -> bool:
+        """True once the time after the run's end is over: stop now, even a compiler running."""
+        return self.run_ended() and time.monotonic() > self.ended + self.drain
+
+    def done(self) -> bool:
+        """True when nothing is queued or building and there is nothing more to wait for."""
+        with self.lock:
+            if self.pending:
+                return False
+        return self.run_ended() or time.monotonic() - self.busy > self.idle
+
+    def count(self, n: int) -> None:
+        with self.lock:
+            self.pending += n
+            self.busy = time.monotonic()
+
+
+def _builder(jobs, life) -> None:
+    """The build thread of :func:`_serve`: jobs one at a time, in order, at idle priority."""
     _set_idle()
+    while True:
+        job = life.current = jobs.get()
+        try:
+            d = Path(job["dir"])
+            if d.is_dir() and not (d / f"{job['name']}.so").exists():     # else removed, or built meanwhile
+                _build_job(job, life.stop)
+        except BaseException:  # noqa: BLE001 - reported in the job's log; next job
+            pass
+        finally:
+            life.current = None
+            life.count(-1)
+
+
+def _serve(parent=None) -> int:
+    """The build process: jobs (paths of JSON files, one per line on stdin), built one at a time
+    in order by a thread at idle priority, until nothing is queued or building and no live run is
+    attached (:class:`_Lifetime`).
+
+    The main thread, which decides when to end, keeps the normal priority (it sleeps, and so gets
+    the CPU at once when it wakes): an idle-priority process gets next to no CPU on a busy
+    machine, and could then neither notice that its run is gone nor exit.  At the end of the
+    time after the run's end it stops what is still running: the compiler (the build process
+    leads its own process group) and the build folder.
+    """
+    life = _Lifetime(os.getppid() if parent is None else parent)
     jobs: queue.Queue = queue.Queue()
 
     def read():
@@ -356,57 +462,86 @@ def _serve() -> int:
             if path:
                 try:
                     with open(path) as fh:
-                        jobs.put(json.load(fh))
+                        job = json.load(fh)
+                    life.count(1)
+                    jobs.put(job)
+                except (OSError, ValueError):  # a job file removed or damaged meanwhile: no job
+                    pass
                 finally:
                     Path(path).unlink(missing_ok=True)
-        jobs.put(None)
+        life.eof.set()
     threading.Thread(target=read, daemon=True).start()
-    while True:
-        job = jobs.get()
-        if job is None:
+    threading.Thread(target=_builder, args=(jobs, life), daemon=True).start()
+    while not life.done():
+        if life.stop():
+            _abandon(life.current)
             return 0
-        d = Path(job["dir"])
-        if not d.is_dir() or (d / f"{job['name']}.so").exists():
-            continue              # a cache removed since (a test's), or built meanwhile by another run
+        time.sleep(0.25)
+    return 0
+
+
+def _abandon(job) -> None:
+    """End the build process now: its compilers killed (when it leads its process group, as
+    :func:`_server` starts it), its build folders removed, the job building (if any) failed
+    with the reason in its log."""
+    if job is not None:
         try:
-            _build_job(job)
-        except BaseException:  # noqa: BLE001 - reported in the job's log; next job
+            (Path(job["dir"]) / f"{job['name']}.log").write_text(
+                "casws build failed: compiler stopped: the build process's time after its run ended is over\n")
+        except (OSError, KeyError, TypeError):
             pass
+    if os.getpgrp() == os.getpid():
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:
+            os.killpg(os.getpgrp(), signal.SIGTERM)          # the compilers; this process ignores it
+        except OSError:
+            pass
+    for d in map(Path, list(_BUILD_DIRS)):
+        for tmp in d.glob(f"build-{os.getpid()}-*"):
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _server():
-    """The build process of this run, started on first use (call with ``_QLOCK`` held)."""
+_BUILD_DIRS: set = set()       # cache folders this build process has built in (for _abandon)
+
+
+def _server(fresh=False):
+    """The build process of this run, started on first use, or anew when it has ended or
+    ``fresh`` (call with ``_QLOCK`` held)."""
     global _SERVER
-    if _SERVER is None or _SERVER.poll() is not None:
+    if fresh and _SERVER is not None:
+        try:
+            _SERVER.stdin.close()              # let the old one go
+        except (OSError, ValueError):
+            pass
+    if fresh or _SERVER is None or _SERVER.poll() is not None:
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parent.parent)      # this casws, even if not installed
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ResourceWarning)
-            _SERVER = subprocess.Popen([sys.executable, "-m", "casws.compiled", "--serve"], stdin=subprocess.PIPE,
+            _SERVER = subprocess.Popen([sys.executable, "-m", "casws.compiled", "--serve", "--parent",
+                                        str(os.getpid())], stdin=subprocess.PIPE,
                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True,
                                        start_new_session=True, env=env)
     return _SERVER
 
 
 def _send(jobs, at_exit=False) -> None:
-    """Send ``jobs`` to the build process (starting it; call with ``_QLOCK`` held).  A job that
-    cannot be sent (the process cannot be started, or is gone) is marked ``_FAILED``."""
-    try:
-        server = _server()
-    except OSError:
-        server = None
+    """Send ``jobs`` to the build process (starting it; call with ``_QLOCK`` held).  A build
+    process that has ended (it had nothing to do for a while) is replaced once; a job that cannot
+    be sent (no process can be started) is marked ``_FAILED``."""
     for job in jobs:
-        try:
-            if server is None:
-                raise OSError("no build process")
-            if at_exit:
-                job.to_at_exit()
-            server.stdin.write(job.path + "\n")
-            server.stdin.flush()
-            job.server = server
-        except (OSError, ValueError):          # ValueError: write to a closed pipe
-            job.server = _FAILED
+        if at_exit:
+            job.to_at_exit()
+        for fresh in (False, True):
+            try:
+                server = _server(fresh)
+                server.stdin.write(job.path + "\n")
+                server.stdin.flush()
+                job.server = server
+                break
+            except (OSError, ValueError):          # ValueError: write to a closed pipe
+                job.server = _FAILED
 
 
 def _dispatch(at_exit=False) -> None:
@@ -593,5 +728,6 @@ def start_build(functions=None, name: str = "", flags=FLAGS, idle=True, recipe=N
         return _Done(1), lib, log
 
 
-if __name__ == "__main__" and sys.argv[1:] == ["--serve"]:
-    raise SystemExit(_serve())
+if __name__ == "__main__" and sys.argv[1:2] == ["--serve"]:
+    # --parent PID: the run that started it (its parent, unless the run is gone already)
+    raise SystemExit(_serve(int(sys.argv[3]) if sys.argv[2:3] == ["--parent"] else None))
