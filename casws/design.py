@@ -30,7 +30,6 @@ import copy
 import math
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -278,11 +277,14 @@ class Design:
 
     @classmethod
     def from_file(cls, path, keys) -> "Design":
-        """The design of a model file (validated by :func:`casws.model.load_model` first)."""
-        import yaml
-        from .model import load_model
-        load_model(path)
-        return cls(yaml.safe_load(Path(path).read_text(encoding="utf-8")), keys, source=str(path))
+        """The design of a model file (read once under the limits of :func:`casws.fileio.load_yaml`,
+        and validated as a model first)."""
+        import copy
+        from .fileio import MODEL_BYTES, load_yaml
+        from .model import model_from_dict
+        data = load_yaml(path, MODEL_BYTES)
+        model_from_dict(copy.deepcopy(data), source=str(path))
+        return cls(data, keys, source=str(path))
 
     # ---------------------------------------------------------------- sizes
     @property

@@ -430,6 +430,9 @@ def check_result(d, src="<dict>") -> None:
           "must be a list of text")
     for name in ("stats", "options"):
         _need(isinstance(d.get(name, {}), dict), src, name, "must be an object")
+    grad = d.get("gradient")
+    _need(grad is None or (isinstance(grad, dict) and all(_is_num(v) for v in grad.values())), src, "gradient",
+          "must be an object of numbers (dA/dKEY) or null")
     _need(d.get("orientation") is None or isinstance(d["orientation"], dict), src, "orientation",
           "must be an object or null")
     pairs = [("radiating_points", i, v) for i, v in enumerate(_as_list(d, "radiating_points", src))]
