@@ -1,0 +1,284 @@
+"""Area maximization: a gradient-based outer loop on traced areas and their exact gradients.
+
+The design variables are scaled to the box of their bounds, x = (theta - LO) / (HI - LO) in
+[0, 1]; the objective is f(x) = -A(theta) / A0 divided by |grad f(x0)| (so that its gradient has
+length 1 at the start); each constraint row (the user's and the model's validity conditions,
+:meth:`Spec.validity`) is divided by the length of its gradient at the start.
+
+* ``lfopc`` (default): casws's own LFOPC on the black-box objective
+  (:func:`casws.solvers.lfopc.blackbox.minimize`): leap-frog steps on the penalty function,
+  phases 0 and 1; a failed evaluation (an incomplete trace, an invalid model) backs the step
+  off halfway and is recorded.
+* ``ipopt``: IPOPT with a limited-memory Hessian, the objective and its gradient a
+  ``casadi.Callback`` on the same evaluations; a failed evaluation is NaN, which makes IPOPT's
+  line search cut the step.
+
+The end point is evaluated (traced) again if needed and checked: the KKT residual, the
+gradient of the area projected on the cone of the active constraints' normals
+(:func:`casws.solvers.lfopc.blackbox.kkt`), in area per unit parameter, relative to the area.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["OuterResult", "maximize_area", "LFOPC_DEFAULTS", "KKT_TOL"]
+
+#: LFOPC's options for the scaled outer problem (a step of at most a tenth of the box, a mild
+#: phase-0 penalty: the constraints are scaled to unit gradients and f to a unit gradient).
+LFOPC_DEFAULTS = {"delta": 0.1, "dt0": 0.5, "mu0": 10.0, "mu1": 100.0, "eps_g": 2e-4, "f_scale": 1.0,
+                  "max_iter": 400}
+#: A KKT point: the projected gradient of the area at most this fraction of the area per unit parameter.
+KKT_TOL = 1e-3
+
+
+@dataclass
+class OuterResult:
+    """The outcome of :func:`maximize_area`.
+
+    Attributes
+    ----------
+    theta : numpy.ndarray
+        The optimized design.
+    best : Evaluation
+        Its evaluation.
+    start : Evaluation
+    success : bool
+        The solver converged and the end point is feasible and a KKT point within :data:`KKT_TOL`.
+    status, message : str
+    kkt : dict
+        ``projected_gradient`` (dA/dkey minus the active constraints' part), ``relative``
+        (its largest entry / area), ``active`` (constraint names), ``multipliers``.
+    solver : dict
+        The solver's own record (phases, iterations, backoffs, IPOPT's return status).
+    """
+
+    theta: np.ndarray
+    best: object
+    start: object
+    success: bool
+    status: str
+    message: str
+    kkt: dict = field(default_factory=dict)
+    solver: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    """The problem in the box-scaled variables x."""
+
+    lo: np.ndarray
+    span: np.ndarray
+    a0: float
+    fs: float                  # 1 / |grad(A/A0)| at x0
+    g: object                  # ca.Function x -> g (scaled rows)
+    lbg: np.ndarray
+    ubg: np.ndarray
+    names: tuple
+
+    def theta(self, x):
+        return self.lo + self.span * np.asarray(x, float)
+
+    def x(self, theta):
+        return (np.asarray(theta, float) - self.lo) / self.span
+
+
+def _scaled(spec, start):
+    lo, span = spec.lo, spec.hi - spec.lo
+    x = ca.SX.sym("x", len(lo))
+    th = lo + span * x
+    cons = list(spec.constraints) + spec.validity()
+    exprs, lbg, ubg, names = [], [], [], []
+    x0 = (spec.design.theta - lo) / span
+    for c in cons:
+        e = ca.substitute(c.expr, spec.theta, th)
+        gn = float(np.linalg.norm(np.asarray(ca.Function("dg", [x], [ca.gradient(e, x)])(x0)).ravel()))
+        if gn == 0.0:                                  # constant in the varied keys: nothing to enforce
+            continue
+        exprs.append(e / gn)
+        lbg.append(c.lo / gn)
+        ubg.append(c.hi / gn)
+        names.append(c.name)
+    g = ca.Function("outer_g", [x], [ca.vertcat(*exprs) if exprs else ca.SX(0, 1)])
+    gx0 = -start.gradient * span / start.area
+    return _Scaled(lo, span, float(start.area), 1.0 / max(float(np.linalg.norm(gx0)), 1e-300), g,
+                   np.array(lbg), np.array(ubg), tuple(names))
+
+
+def _objective(evaluator, S: _Scaled):
+    """``x -> (f, grad f)`` or None: the scaled negative area of the traced design."""
+    def fun(x):
+        ev = evaluator(S.theta(x))
+        if not ev.ok:
+            return None
+        return -ev.area / S.a0 * S.fs, -ev.gradient * S.span / S.a0 * S.fs
+    return fun
+
+
+def _run_lfopc(fun, S: _Scaled, x0, options, max_evaluations):
+    from ..solvers.lfopc.blackbox import minimize
+    n = len(x0)
+    r = minimize(fun, x0, g=lambda xx: S.g(xx), lbg=S.lbg, ubg=S.ubg, names=S.names, lbx=np.zeros(n),
+                 ubx=np.ones(n), options={**LFOPC_DEFAULTS, **(options or {})}, max_evaluations=max_evaluations)
+    rec = {"name": "lfopc", "status": r.status, "message": r.message, "iterations": r.iterations,
+           "evaluations": r.evaluations, "failures": r.failures, "backoffs": r.backoffs,
+           "active": list(r.active), "max_violation": r.max_violation, "phases": r.info.get("phases", []),
+           "phase2": r.info.get("phase2")}
+    return r.x, r.status == "converged", rec
+
+
+class _Area(ca.Callback):
+    """f(x) for IPOPT, a Callback on the evaluations; NaN where the design cannot be evaluated."""
+
+    def __init__(self, fun, n, name="area"):
+        ca.Callback.__init__(self)
+        self.fun, self.n = fun, n
+        self.grad = _AreaGrad(fun, n)
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.n, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
+
+    def eval(self, arg):
+        out = self.fun(np.asarray(arg[0], float).reshape(-1))
+        return [np.nan if out is None else out[0]]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        return self.grad.jac(name, inames, onames, opts)
+
+
+class _AreaGrad:
+    """The Jacobian Function of :class:`_Area`: ``(x, f) -> df/dx`` (1 x n), NaN where it fails."""
+
+    def __init__(self, fun, n):
+        self.fun, self.n = fun, n
+        self._cb = None
+
+    def jac(self, name, inames, onames, opts):
+        fun, n = self.fun, self.n
+
+        class Jac(ca.Callback):
+            def __init__(self):
+                ca.Callback.__init__(self)
+                self.construct(name, {**opts, "enable_fd": False})
+
+            def get_n_in(self):
+                return 2
+
+            def get_n_out(self):
+                return 1
+
+            def get_sparsity_in(self, i):
+                return ca.Sparsity.dense(n, 1) if i == 0 else ca.Sparsity.dense(1, 1)
+
+            def get_sparsity_out(self, i):
+                return ca.Sparsity.dense(1, n)
+
+            def eval(self, arg):
+                out = fun(np.asarray(arg[0], float).reshape(-1))
+                return [np.full((1, n), np.nan) if out is None else np.asarray(out[1], float).reshape(1, n)]
+        self._cb = Jac()            # kept alive: CasADi holds a raw pointer
+        return self._cb
+
+
+def _run_ipopt(fun, S: _Scaled, x0, options, max_evaluations):
+    n = len(x0)
+    f = _Area(fun, n)
+    x = ca.MX.sym("x", n)
+    opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "hessian_approximation": "limited-memory",
+                                           "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
+                                           "max_iter": max(5, max_evaluations // 2), **(options or {})}}
+    solver = ca.nlpsol("outer", "ipopt", {"x": x, "f": f(x), "g": S.g(x)}, opts)
+    r = solver(x0=x0, lbx=np.zeros(n), ubx=np.ones(n), lbg=S.lbg, ubg=S.ubg)
+    st = solver.stats()
+    rec = {"name": "ipopt", "status": st.get("return_status", ""), "iterations": int(st.get("iter_count", 0)),
+           "success": bool(st.get("success", False))}
+    return np.asarray(r["x"], float).reshape(-1), rec["success"], rec
+
+
+def _kkt(spec, S: _Scaled, ev):
+    """The KKT residual of the area (maximized) at an evaluated design, in theta units."""
+    from ..solvers.lfopc.blackbox import kkt
+    n = len(S.lo)
+    x = S.x(ev.theta)
+    xs = ca.SX.sym("x", n)
+    gexpr = S.g(xs)
+    G = np.concatenate([np.asarray(S.g(x), float).reshape(-1), x])
+    J = np.vstack([np.asarray(ca.Function("J", [xs], [ca.jacobian(gexpr, xs)])(x), float).reshape(-1, n), np.eye(n)])
+    lo = np.concatenate([S.lbg, np.zeros(n)])
+    hi = np.concatenate([S.ubg, np.ones(n)])
+    grad_x = -ev.gradient * S.span                       # minimize -A: d(-A)/dx
+    res = kkt(grad_x, G, J, lo, hi, tol=1e-6)
+    proj = -res["residual"] / S.span                      # back to dA/dtheta units
+    act = [S.names[i] if i < len(S.names) else f"{spec.keys[i - len(S.names)]} at "
+           f"{'LO' if G[i] - lo[i] <= 1e-6 else 'HI'}" for i in res["active"]]
+    return {"projected_gradient": dict(zip(spec.keys, map(float, proj))),
+            "relative": float(np.max(np.abs(proj)) / abs(ev.area)), "tolerance": KKT_TOL, "active": act,
+            "multipliers": [float(m) for m in res["multipliers"]]}
+
+
+def maximize_area(spec, evaluator, solver="lfopc", options=None, max_evaluations=150) -> OuterResult:
+    """Maximize the traced area over the design parameters of ``spec``.
+
+    Parameters
+    ----------
+    spec : casws.optimize.spec.Spec
+        With ``objective.kind == "area"``.
+    evaluator : casws.optimize.evaluate.Evaluator
+    solver : {"lfopc", "ipopt"}
+    options : dict, optional
+        LFOPC options (:data:`LFOPC_DEFAULTS`) or IPOPT options.
+    max_evaluations : int
+        Workspace evaluations at most (each a trace).
+
+    Returns
+    -------
+    OuterResult
+
+    Raises
+    ------
+    RuntimeError
+        When the starting design cannot be evaluated.
+    """
+    start = evaluator(spec.design.theta)
+    if not start.ok:
+        raise RuntimeError(f"the starting design cannot be evaluated: {start.message}")
+    S = _scaled(spec, start)
+    fun = _objective(evaluator, S)
+    x0 = S.x(spec.design.theta)
+    run = _run_lfopc if solver == "lfopc" else _run_ipopt
+    x, converged, rec = run(fun, S, x0, options, max_evaluations)
+    x = np.clip(x, 0.0, 1.0)
+    end = evaluator(S.theta(x))
+    best = end
+    if not end.ok:                                        # the end point itself failed: the best good one
+        good = [e for e in evaluator.history if e.ok and _feasible(S, S.x(e.theta))]
+        best = max(good, key=lambda e: e.area) if good else start
+    kkt = _kkt(spec, S, best) if best.ok else {}
+    feasible = _feasible(S, S.x(best.theta))
+    ok = converged and end.ok and feasible and kkt.get("relative", np.inf) <= KKT_TOL
+    status = "converged" if ok else ("not_kkt" if converged and end.ok and feasible else rec.get("status", "failed"))
+    msg = (f"KKT residual {kkt.get('relative', float('nan')):.2e} of the area per unit parameter "
+           f"(tolerance {KKT_TOL:g})" if kkt else end.message)
+    return OuterResult(theta=best.theta, best=best, start=start, success=bool(ok), status=status, message=msg,
+                       kkt=kkt, solver=rec)
+
+
+def _feasible(S: _Scaled, x, tol=1e-7) -> bool:
+    g = np.asarray(S.g(x), float).reshape(-1)
+    return bool(np.all(g >= S.lbg - tol) and np.all(g <= S.ubg + tol) and np.all(x >= -tol) and np.all(x <= 1 + tol))

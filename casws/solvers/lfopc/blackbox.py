@@ -1,0 +1,289 @@
+"""LFOPC on an objective that is not a CasADi graph: f and grad f from a Python callable.
+
+The objective of a design problem is the area of a traced workspace and its exact gradient
+(:mod:`casws.gradient`): one evaluation is a whole trace.  :func:`minimize` runs the phases of
+LFOPC (B.6)-(B.7) and the leap-frog step (B.1)-(B.5) exactly as for the CasADi problems
+(:func:`.phases.lfopc_step` on numpy, :class:`.step.NPOps`); the constraints are a CasADi
+Function of x (cheap), only f and its gradient come from the callable.  LFOP uses gradients
+alone, never values of f.
+
+* **Evaluations** are cached by x: a new phase restarts LFOP at the point reached, where the
+  gradient is known already.
+* **A failed evaluation** (the callable returns None: a design whose trace is incomplete, or
+  whose model is invalid) makes the step back off: the point moves halfway back towards the
+  last point whose gradient is known, the velocity is set to zero, and the next step evaluates
+  there (the interfering strategy (B.5) applied to a step into a region where f is not
+  defined); at most ``max_backoff`` times in a row.  Every failure is counted.
+* **The end**: the point of the last phase, pushed onto its active constraints by Gauss-Newton
+  (a feasibility restoration: f's Hessian is not available), and the KKT residual there
+  (:func:`kkt`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .options import LfopcOptions
+from .phases import Layout, Outcome, initial_state, lfopc_step, phase_report
+from .step import NPOps
+
+__all__ = ["BlackboxResult", "minimize", "kkt"]
+
+
+class _Failed(Exception):
+    """The callable could not evaluate f at x."""
+
+    def __init__(self, x):
+        super().__init__("evaluation failed")
+        self.x = x
+
+
+@dataclass
+class BlackboxResult:
+    """The outcome of :func:`minimize`.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The final point (feasibility-restored on the active set when that succeeded).
+    success : bool
+        LFOPC went through its phases and the final point is feasible within ``feas_tol``.
+    status, message : str
+    evaluations : int
+        Calls of the objective (each a workspace trace), failed ones included.
+    failures, backoffs : int
+        Failed evaluations, and the steps that backed off because of them.
+    iterations : int
+        LFOP steps of all phases.
+    active : tuple of str
+        The constraints LFOPC found active (phase 1).
+    max_violation : float
+        At x, in the units of G.
+    info : dict
+        The phases that ran (:func:`.phases.phase_report`), DELTA, the objective scale.
+    """
+
+    x: np.ndarray
+    success: bool
+    status: str
+    message: str
+    evaluations: int
+    failures: int
+    backoffs: int
+    iterations: int
+    active: tuple
+    max_violation: float
+    info: dict = field(default_factory=dict)
+
+
+def _template(L: Layout, lo, hi):
+    """The parameter vector q: per-row weights and bounds of G (an equality where lo == hi)."""
+    eq = lo == hi
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+    blocks = {"wlo": ~eq & fin_lo, "whi": ~eq & fin_hi, "weq": eq, "lo": np.where(fin_lo, lo, 0.0),
+              "hi": np.where(fin_hi, hi, 0.0), "teq": np.where(eq, lo, 0.0)}
+    q = np.zeros(L.nq)
+    for name, val in blocks.items():
+        q[L.qsl(name)] = val
+    return q
+
+
+def _constraints(g, n, lbg, ubg, lbx, ubx):
+    """``(G(x) -> (G, jac G), lo, hi, names)`` of the augmented rows G = [g; finitely bounded x_j]."""
+    x = ca.SX.sym("x", n)
+    gx = g(x) if g is not None else ca.SX(0, 1)
+    bx = [j for j in range(n) if np.isfinite(lbx[j]) or np.isfinite(ubx[j])]
+    G = ca.vertcat(gx, *[x[j] for j in bx])
+    F = ca.Function("blackbox_G", [x], [G, ca.densify(ca.jacobian(G, x))], ["x"], ["G", "jac_G"])
+    lo = np.concatenate([np.asarray(lbg, float).reshape(-1), lbx[bx]])
+    hi = np.concatenate([np.asarray(ubg, float).reshape(-1), ubx[bx]])
+
+    def evaluate(xx):
+        Gv, Jv = F(xx)
+        return np.asarray(Gv, float).reshape(-1), np.asarray(Jv, float).reshape(len(lo), n)
+    return evaluate, lo, hi, bx
+
+
+def _restore(Gf, x, rows, lo, hi, iters=8):
+    """Gauss-Newton (minimum-norm steps) onto the rows ``rows`` of G at their bounds, or x unchanged."""
+    if not len(rows):
+        return x
+    for _ in range(iters):
+        G, J = Gf(x)
+        tgt = np.where(G[rows] < lo[rows], lo[rows], np.where(G[rows] > hi[rows], hi[rows], G[rows]))
+        r = G[rows] - tgt
+        if np.max(np.abs(r)) <= 1e-13 * (1 + np.max(np.abs(tgt))):
+            break
+        x = x - np.linalg.lstsq(J[rows], r, rcond=None)[0]
+    return x
+
+
+def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, options=None, max_evaluations=200,
+             max_backoff=8, feas_tol=1e-9, callback=None) -> BlackboxResult:
+    """Minimize f(x) subject to lbg <= g(x) <= ubg and lbx <= x <= ubx by LFOPC.
+
+    Parameters
+    ----------
+    fun : callable
+        ``x -> (f, grad f)`` (a float and an array), or None when f cannot be evaluated at x.
+    x0 : array_like
+        The start; f must be evaluable there.
+    g : callable, optional
+        ``x (SX) -> g (SX)``: the constraints as a CasADi expression of x.
+    lbg, ubg : array_like
+        Their bounds (lbg == ubg: an equality).
+    names : sequence of str
+        The constraints' names (for ``active``).
+    lbx, ubx : array_like, optional
+        Simple bounds (penalised like the constraints, as LFOPC does).
+    options : LfopcOptions or dict, optional
+        DELTA, dt0, eps_g, mu0, mu1, max_iter (per phase), ... (:class:`.options.LfopcOptions`;
+        DELTA defaults to 1, one unit of x).
+    max_evaluations : int
+        Calls of ``fun`` at most; the run then stops (status ``max_evaluations``).
+    max_backoff : int
+        Consecutive failed evaluations at most; the run then stops (status ``evaluation_failed``).
+    feas_tol : float
+        Largest violation of a successful final point.
+    callback : callable, optional
+        ``callback(x, phase)`` after every step.
+
+    Returns
+    -------
+    BlackboxResult
+    """
+    o = options if isinstance(options, LfopcOptions) else LfopcOptions(**(options or {}))
+    x0 = np.asarray(x0, float).reshape(-1)
+    n = x0.size
+    lbx = np.full(n, -np.inf) if lbx is None else np.asarray(lbx, float).reshape(-1)
+    ubx = np.full(n, np.inf) if ubx is None else np.asarray(ubx, float).reshape(-1)
+    Gf, lo, hi, bx = _constraints(g, n, lbg, ubg, lbx, ubx)
+    names = tuple(names) + tuple(f"x[{j}].bound" for j in bx)
+    L = Layout(n=n, npar=0, mg=len(lo))
+    delta = 1.0 if o.delta is None else o.delta
+    q = _template(L, lo, hi)
+    q[L.qsl("opts")] = [delta, o.eps_g, o.eps_x, o.max_iter, o.m, o.delta1, o.mu0, o.mu1,
+                        1.0 if o.phase2_unpinned == "keep_f" else 0.0]
+    cache, count = {}, {"evaluations": 0, "failures": 0, "backoffs": 0}
+
+    def grad_f(x):
+        key = x.tobytes()
+        if key not in cache:
+            if count["evaluations"] >= max_evaluations:
+                raise StopIteration
+            count["evaluations"] += 1
+            out = fun(x.copy())
+            cache[key] = None if out is None else np.asarray(out[1], float).reshape(-1)
+            if cache[key] is None:
+                count["failures"] += 1
+        if cache[key] is None:
+            raise _Failed(x.copy())
+        return cache[key]
+
+    def penalty(x, qp):
+        # (B.6): P = w_f f + mu [sum_eq (G - t)^2 + sum w_lo max(0, lo - G)^2 + sum w_hi max(0, G - hi)^2]
+        mu, wf = qp[0], qp[1]
+        m = L.mg
+        wlo, whi, weq, qlo, qhi, teq = (qp[2 + j * m:2 + (j + 1) * m] for j in range(6))
+        G, J = Gf(x)
+        r = weq * (G - teq) - wlo * np.maximum(0.0, qlo - G) + whi * np.maximum(0.0, G - qhi)
+        gP = 2.0 * mu * (J.T @ r)
+        if wf != 0.0:
+            gP = gP + wf * grad_f(x)
+        return -gP, G
+
+    S = initial_state(L, x0, o.dt0, o.f_scale)
+    idone, status, message, streak = L.idx("done"), "", "", 0
+    ix, iskip, iv, ixb = slice(0, n), L.idx("skip"), slice(n, 2 * n), slice(3 * n, 4 * n)
+    try:
+        grad_f(x0)
+    except _Failed:
+        return BlackboxResult(x0, False, "evaluation_failed", "f cannot be evaluated at the start", 1, 1, 0, 0,
+                              (), float("nan"))
+    while not S[idone]:
+        try:
+            S = np.asarray(lfopc_step(NPOps, L, S, q, penalty), float)
+            streak = 0
+        except _Failed as exc:
+            streak += 1
+            if streak > max_backoff:
+                status, message = "evaluation_failed", f"{max_backoff} consecutive failed evaluations"
+                break
+            # back off halfway towards the last point whose gradient is known
+            base = S[ixb] if S[iskip] else S[ix]
+            S = S.copy()
+            S[ix], S[ixb], S[iv], S[iskip] = 0.5 * (exc.x + base), base, 0.0, 1.0
+            count["backoffs"] += 1
+        except StopIteration:
+            status, message = "max_evaluations", f"stopped after {max_evaluations} evaluations"
+            break
+        if callback is not None:
+            callback(S[ix].copy(), float(S[L.idx("phase")]))
+    out = Outcome.from_state(L, S)
+    info = {"delta": delta, **phase_report(out, o, L.mg > 0, names, lo == hi)}
+    x = out.x
+    if out.finished:
+        rows = np.flatnonzero((lo == hi) | out.alo | out.ahi)
+        x = _restore(Gf, x, rows, lo, hi)
+        status, message = "converged", info.get("phase2", "")
+    elif not status:
+        status, message = out.stopped()
+    G, _ = Gf(x)
+    viol = float(max(0.0, np.max(lo - G, initial=0.0), np.max(G - hi, initial=0.0)))
+    return BlackboxResult(x=x, success=out.finished and viol <= feas_tol, status=status, message=message,
+                          evaluations=count["evaluations"], failures=count["failures"], backoffs=count["backoffs"],
+                          iterations=out.iterations, active=tuple(nm for nm, a in zip(names, out.alo | out.ahi) if a),
+                          max_violation=viol, info=info)
+
+
+def kkt(grad, G, J, lo, hi, tol=1e-8):
+    """The KKT residual of min f s.t. lo <= G <= hi at a point: the gradient projected on the
+    cone of the active constraints' normals.
+
+    Multipliers by non-negative least squares on the active rows (|G - bound| <= tol times the
+    bound's scale): grad f = sum_lower lambda grad G - sum_upper lambda grad G, lambda >= 0
+    (equalities free).
+
+    Returns
+    -------
+    dict
+        ``residual`` (the projected gradient, an array), ``norm`` (its largest entry),
+        ``active`` (row indices) and ``multipliers`` (signed: + lower, - upper).
+    """
+    grad = np.asarray(grad, float).reshape(-1)
+    scale = np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
+                                                                                           np.abs(hi), 0)))
+    at_lo = np.isfinite(lo) & (G - lo <= tol * scale)
+    at_hi = np.isfinite(hi) & (hi - G <= tol * scale)
+    rows = np.flatnonzero(at_lo | at_hi)
+    eq = (lo == hi)[rows]
+    sign = np.where(at_lo[rows] & ~eq, 1.0, np.where(eq, 1.0, -1.0))
+    A = (J[rows] * sign[:, None]).T                   # columns: +grad G (lower), -grad G (upper)
+    lam = _nnls(A, grad, free=eq)
+    res = grad - A @ lam
+    return {"residual": res, "norm": float(np.max(np.abs(res), initial=0.0)), "active": rows,
+            "multipliers": lam * sign}
+
+
+def _nnls(A, b, free, iters=200):
+    """min |A lam - b| with lam >= 0 where not ``free`` (projected Gauss-Seidel on the normal
+    equations; the active sets here have a few columns)."""
+    k = A.shape[1]
+    lam = np.zeros(k)
+    if k == 0:
+        return lam
+    H, c = A.T @ A, A.T @ b
+    for _ in range(iters):
+        old = lam.copy()
+        for j in range(k):
+            if H[j, j] <= 0:
+                continue
+            lam[j] += (c[j] - H[j] @ lam) / H[j, j]
+            if not free[j]:
+                lam[j] = max(lam[j], 0.0)
+        if np.max(np.abs(lam - old)) <= 1e-14 * (1 + np.max(np.abs(lam))):
+            break
+    return lam

@@ -1,0 +1,152 @@
+"""casws.optimize: specs, regions, the LFOPC black-box entry point, both problems on closed forms, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import casws
+from casws.errors import ModelError
+from casws.grid import annuli_area
+from casws.optimize import run
+from casws.optimize.cli import main
+from casws.optimize.evaluate import Evaluator
+from casws.optimize.region import load_region, region_from_dict
+from casws.optimize.spec import build_spec
+from casws.solvers.lfopc.blackbox import kkt, minimize
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = ROOT / "models"
+TWO_LEG = str(MODELS / "two_leg_L1.yaml")
+
+
+# ------------------------------------------------------------------ input
+@pytest.mark.parametrize("vary, constraint, objective, what", [
+    (["l1.maxx=-10%:+10%"], [], "area", "l1.maxx: not a numeric parameter"),
+    (["l1.max=+10%:-10%"], [], "area", "LO must be less than HI"),
+    (["l1.max=-10%"], [], "area", "expected KEY=LO:HI"),
+    (["l1.max=+5%:+10%"], [], "area", "lies outside"),
+    (["l1.max=-10%:+10%"], ["l1.max < 3"], "area", "expected EXPR <= VALUE"),
+    (["l1.max=-10%:+10%"], ["l2.max <= 3"], "area", "does not depend on the design parameters"),
+    (["l1.max=-10%:+10%"], ["l1.max + foo <= 3"], "area", "'foo' is not a numeric parameter"),
+    (["l1.max=-10%:+10%"], [], "volume", "not area, stroke or an expression"),
+])
+def test_bad_input_is_one_line(vary, constraint, objective, what, tmp_path, capsys):
+    with pytest.raises(ModelError, match=what):
+        build_spec(TWO_LEG, vary, objective, constraint)
+    argv = [TWO_LEG, *sum((["--vary", v] for v in vary), []), *sum((["--constraint", c] for c in constraint), []),
+            "--out", str(tmp_path)]
+    if objective != "area":
+        argv += ["--objective", objective, "--contain", str(tmp_path / "r.yaml")]
+        (tmp_path / "r.yaml").write_text("disc: {center: [2, 2.2], radius: 0.4}\n")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("casws: error: ") and err.count("\n") == 1 and what.split(":")[0] in err
+
+
+@pytest.mark.parametrize("text, what", [
+    ("disc: {center: [1, 2], radius: -1}", "disc.radius: must be a positive number"),
+    ("disc: {center: [1, 2], radius: 1, r: 2}", "disc.r: unknown key"),
+    ("rectangle: {center: [1, 2]}", "rectangle.size: missing required key"),
+    ("rectangle: {center: [1], size: [1, 1]}", "rectangle.center: must be a pair"),
+    ("polygon: [[0, 0], [1, 1]]", "polygon: must be a list of at least 3"),
+    ("polygon: [[0, 0], [4, 3], [4, 0], [0, 3]]", "polygon: is not simple"),
+    ("circle: {center: [0, 0]}", "(top level): must be exactly one of"),
+    ("disc: {center: [0, 0], center: [1, 1], radius: 1}", "disc.center: duplicate key"),
+])
+def test_region_errors(text, what, tmp_path, capsys):
+    f = tmp_path / "region.yaml"
+    f.write_text(text + "\n")
+    with pytest.raises(ModelError, match=what.replace("(", r"\(").replace(")", r"\)")):
+        load_region(f)
+    assert main([TWO_LEG, "--vary", "l1.max=-10%:+10%", "--contain", str(f), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{f}: " in err
+
+
+def test_region_sampling():
+    r = region_from_dict({"polygon": [[0, 0], [0, 3], [4, 3], [4, 0]]})      # clockwise: stored ccw
+    assert r.area == pytest.approx(12.0)
+    pts = r.test_points(10000)
+    assert pts.shape == (10000, 2) and r.contains(pts).all()
+    d = region_from_dict({"disc": {"center": [1, 2], "radius": "sqrt(4)"}})
+    assert d.area == pytest.approx(4 * math.pi)
+    assert np.hypot(*(d.boundary(64) - [1, 2]).T) == pytest.approx(np.full(64, 2.0))
+    assert d.contains(d.interior(30)).all() and not d.contains([[3.5, 2.0]])[0]
+
+
+# ------------------------------------------------------------------ LFOPC on a callable
+def test_blackbox_lfopc_backs_off_failed_evaluations():
+    """min (x - 2)^2 + (y - 1)^2 s.t. x + y <= 2: (1.5, 0.5).  Evaluations fail beyond x + y = 2.05,
+    where the trajectory overshoots the constraint (the penalty allows it): those steps back off
+    and are counted, and the run still converges.  Failing already at 2.02, where the phase-0
+    penalty minimum itself lies, is reported as a failure, never as a solution."""
+    def fun(x, lim=2.05):
+        if x[0] + x[1] > lim:
+            return None
+        return (x[0] - 2) ** 2 + (x[1] - 1) ** 2, np.array([2 * (x[0] - 2), 2 * (x[1] - 1)])
+    r = minimize(fun, [0.0, 0.0], g=lambda x: x[0] + x[1], lbg=[-np.inf], ubg=[2.0], names=["sum"],
+                 options={"delta": 0.3, "mu0": 10.0, "mu1": 100.0, "eps_g": 1e-4, "f_scale": 1.0})
+    assert r.status == "converged" and r.success
+    assert r.backoffs > 0 and r.failures == r.backoffs
+    assert r.x == pytest.approx([1.5, 0.5], abs=2e-3)
+    assert r.active == ("sum",)
+    out = kkt(np.array([2 * (r.x[0] - 2), 2 * (r.x[1] - 1)]), np.array([r.x.sum()]), np.array([[1.0, 1.0]]),
+              np.array([-np.inf]), np.array([2.0]), tol=1e-6)
+    assert out["norm"] < 1e-2 and out["multipliers"][0] == pytest.approx(-1.0, abs=2e-2)
+    bad = minimize(lambda x: None, [0.0, 0.0])
+    assert bad.status == "evaluation_failed" and not bad.success
+    stuck = minimize(lambda x: fun(x, 2.02), [0.0, 0.0], g=lambda x: x[0] + x[1], lbg=[-np.inf], ubg=[2.0],
+                     options={"delta": 0.3, "mu0": 10.0, "mu1": 100.0, "eps_g": 1e-4, "f_scale": 1.0})
+    assert stuck.status == "evaluation_failed" and not stuck.success and stuck.failures > 8
+
+
+def test_evaluator_records_invalid_and_failed_designs():
+    spec = build_spec(TWO_LEG, ["l1.min=-10%:+60%", "l1.max=-10%:+10%"])
+    ev = Evaluator(spec)
+    bad = ev(np.array([3.5, 3.2]))                   # min > max: outside the feasible set, not a crash
+    assert bad.status == "invalid" and bad.area is None and "min must be less than max" in bad.message
+    good = ev(spec.design.theta)
+    assert good.ok and good.gradient is not None and ev.count == 2
+    assert ev(spec.design.theta) is good             # cached
+    rec = bad.record(spec.keys)
+    assert rec["status"] == "invalid" and rec["area"] is None and not rec["complete"]
+
+
+# ------------------------------------------------------------------ the two problems
+def test_area_maximization_two_leg_closed_form(tmp_path):
+    """max area over l1.max, l2.max with l1.max + l2.max <= 7: by the closed form the optimum is
+    l1.max = l2.max = 3.5 (the arc lengths dA/dl_i.max equal); IPOPT on the traced areas."""
+    out = run(TWO_LEG, ["l1.max=-10%:+10%", "l2.max=-10%:+10%"], constraints=["l1.max + l2.max <= 7"],
+              solver="ipopt", out=tmp_path)
+    d = out.document
+    assert out.success and d["status"] == "converged" and d["schema"] == "casws.optimize/1"
+    assert d["optimum"]["l1.max"] == pytest.approx(3.5, abs=1e-3)
+    assert d["area"] == pytest.approx(annuli_area(2.25, 3.5, 2.25, 3.5, 4.0), rel=2e-4)
+    assert d["kkt"]["relative"] < 1e-3 and d["kkt"]["active"] == ["l1.max + l2.max <= 7"]
+    assert d["evaluations"] == len(d["iterations"]) <= 20
+    it = d["iterations"][0]
+    assert set(it) >= {"theta", "area", "gradient", "trace_seconds", "complete"}
+    doc = json.loads((tmp_path / "optimize.json").read_text())
+    assert doc["optimum"] == pytest.approx(d["optimum"])
+    m = casws.load_model(tmp_path / "optimized.yaml")
+    assert m.legs[0].max == pytest.approx(d["optimum"]["l1.max"]) and (tmp_path / "optimize.png").stat().st_size > 0
+
+
+def test_contain_two_leg_closed_form(tmp_path):
+    """The least total stroke whose workspace contains a disc of radius r at distance D from both
+    bases: each leg's range is exactly [D - r, D + r], stroke 4 r; verified on 10,000 points."""
+    region = tmp_path / "disc.yaml"
+    region.write_text("disc: {center: [2, 2.2], radius: 0.4}\n")
+    keys = ["l1.min", "l1.max", "l2.min", "l2.max"]
+    out = run(TWO_LEG, [f"{k}=-20%:+20%" for k in keys], contain=region, solver="ipopt", out=tmp_path)
+    d = out.document
+    D = math.hypot(2.0, 2.2)
+    assert out.success and d["verification"]["inside"] == d["verification"]["test_points"] == 10000
+    assert d["objective_value"] == pytest.approx(1.6, abs=1e-6) and d["objective_value"] < d["objective_start"]
+    assert [d["optimum"][k] for k in keys] == pytest.approx([D - 0.4, D + 0.4, D - 0.4, D + 0.4], abs=1e-6)
+    assert d["verification"]["smallest_margin"] > -1e-8
