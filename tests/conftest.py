@@ -308,7 +308,11 @@ import json as _json
 
 @functools.lru_cache(maxsize=None)
 def _validator(schema_id):
-    import jsonschema
+    try:
+        import jsonschema
+    except ImportError:
+        pytest.fail("jsonschema is missing: the test suite validates every JSON document it writes; "
+                    "pip install -e '.[test]'")
     from casws.schemas import load_schema
     schema = load_schema(schema_id)
     jsonschema.Draft202012Validator.check_schema(schema)
