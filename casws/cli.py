@@ -45,6 +45,13 @@ def _help(cmds) -> str:
     return "\n".join(lines)
 
 
+def _entry(module: str):
+    """The ``main`` of a command's module, or of its ``cli`` module for a package (casws.optimize)."""
+    mod = importlib.import_module(module)
+    main = getattr(mod, "main", None)
+    return main if callable(main) else importlib.import_module(f"{module}.cli").main
+
+
 def main(argv=None) -> int:
     """Dispatch ``argv`` (default ``sys.argv[1:]``) to a command's ``main``; returns its exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -59,7 +66,7 @@ def main(argv=None) -> int:
     if name not in cmds:
         return cli_error(f"casws: unknown command {name!r} (commands: {', '.join(cmds)}; casws --help)")
     try:
-        return importlib.import_module(cmds[name][0]).main(rest)
+        return _entry(cmds[name][0])(rest)
     except BrokenPipeError:               # casws ... | head: the reader is gone, nothing to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141                        # 128 + SIGPIPE, as a shell reports it

@@ -17,6 +17,7 @@ import sys
 import pytest
 
 from casws import crosscheck, export, grid, model, report, sweep, trace
+from casws.optimize import cli as optimize_cli
 from casws.result import Workspace
 
 from conftest import MODELS
@@ -54,11 +55,12 @@ def _argv(cmd, path, out):
         "grid": [str(path)],
         "crosscheck": [str(path), "--out", str(out / "cc")],
         "report": ["--models", str(path), "--out", str(out / "report")],
+        "optimize": [str(path), "--vary", "l1.max=3:3.5", "--out", str(out / "optimize"), "--quiet"],
     }[cmd]
 
 
 MAINS = {"model": model.main, "trace": trace.main, "sweep": sweep.main, "grid": grid.main,
-         "crosscheck": crosscheck.main, "report": report.main}
+         "crosscheck": crosscheck.main, "report": report.main, "optimize": optimize_cli.main}
 CASES = ("deep-5000", "one-character-50MB", "too-many-values", "fifo")
 
 

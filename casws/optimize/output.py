@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from ..fileio import save_figure, write_json, write_text
 
 __all__ = ["SCHEMA", "document", "save"]
 
@@ -66,8 +67,8 @@ def save(out, doc, yaml_text, start_ws, best_ws, history_areas, region=None) -> 
     """Write ``optimize.json``, ``optimized.yaml`` and ``optimize.png`` into ``out``; return the paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "optimize.json").write_text(json.dumps(doc, indent=1, default=_jsonable) + "\n")
-    (out / "optimized.yaml").write_text(yaml_text)
+    write_json(out / "optimize.json", doc)                # atomically (casws.fileio)
+    write_text(out / "optimized.yaml", yaml_text)
     figure(out / "optimize.png", doc, start_ws, best_ws, history_areas, region)
     return [out / "optimize.json", out / "optimized.yaml", out / "optimize.png"]
 
@@ -101,15 +102,8 @@ def figure(path, doc, start_ws, best_ws, history, region=None) -> None:
         bx.set_ylabel("area" if doc["problem"] == "area" else doc["objective"]["text"])
     bx.set_title("convergence", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        save_figure(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
 
-
-def _jsonable(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
