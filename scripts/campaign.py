@@ -148,8 +148,9 @@ def run_process(cmd, timeout, cpu_limit=None) -> dict:
     seconds = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    if cpu_limit and proc.returncode in (-signal.SIGXCPU, -signal.SIGKILL) and cpu >= cpu_limit - 1:
-        timed_out = True
+    if cpu_limit and (proc.returncode == -signal.SIGXCPU
+                      or (proc.returncode == -signal.SIGKILL and cpu >= 0.9 * cpu_limit)):
+        timed_out = True                     # RLIMIT_CPU: SIGXCPU at the soft limit, SIGKILL at the hard one
     left = _tagged(tag)
     for pid in left:
         try:
@@ -175,7 +176,7 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
     if reuse is not None:
         proc = {"status": reuse["status"], "timed_out": reuse["verdict"] == "timeout", "seconds": reuse["seconds"],
                 "cpu": reuse.get("cpu", math.nan), "stderr": reuse.get("stderr", ""), "left": 0}
-        if not proc["timed_out"] and reuse.get("note", "") and reuse["note"].startswith("killed"):
+        if reuse["status"] == -signal.SIGXCPU or (reuse.get("note") or "").startswith("killed"):
             proc["timed_out"] = True
     else:
         for f in (out_json, out_png, partial):
@@ -206,8 +207,8 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
             ws = None
         row["check_seconds"] = time.perf_counter() - t0
     if proc["timed_out"]:
-        row["note"] = (f"killed after {cpu_limit:g} s of CPU time" if proc["cpu"] >= (cpu_limit or math.inf) - 1
-                       else f"killed after {timeout:g} s")
+        by_cpu = proc["status"] in (-signal.SIGXCPU, -signal.SIGKILL) and proc["seconds"] < timeout
+        row["note"] = f"killed after {cpu_limit:g} s of CPU time" if by_cpu else f"killed after {timeout:g} s"
     elif ws is None and row["note"] is None:
         tail = (proc["stderr"].strip().splitlines() or ["(no output)"])[-1]
         row["note"] = f"exit status {proc['status']}, no result: {tail}"
@@ -280,6 +281,7 @@ def markdown(doc) -> str:
              f"Command: `{doc['command']}`  ",
              *([f"Traced by: `{doc['traced_by']}` (judged again by the command above)  "] if doc.get("traced_by") else []), f"Grid: n = {doc['grid']} (tight box), timeout {doc['timeout']:g} s"
              f"{'' if not doc.get('cpu_limit') else ' (CPU limit %g s)' % doc['cpu_limit']}, "
+             f"{len(doc['rows'])} of {doc.get('runs', len(doc['rows']))} runs{' so far' if doc.get('partial') else ''}, "
              f"{doc['workers']} worker(s), {doc['seconds']:.0f} s in all, commit {doc['commit']}; load average "
              f"{doc['load']['start'][1]:.1f} at the start, {doc['load']['end'][1]:.1f} at the end "
              f"({doc['load']['cpus']} CPUs).", ""]
@@ -312,10 +314,11 @@ def _commit() -> str:
 
 # ------------------------------------------------------------------ the campaign
 def run_campaign(jobs_, method, solver, timeout, grid_n, out, workers=1, progress=None, cpu_limit=None,
-                 previous=None) -> list:
+                 previous=None, checkpoint=None) -> list:
     """Run every job (on ``workers`` processes), rows in the order of the jobs.
 
     ``previous``: rows of an earlier campaign by job name, judged again instead of traced again.
+    ``checkpoint(rows)`` is called after every finished job with the rows done so far.
     """
     runs = Path(out) / "runs"
     runs.mkdir(parents=True, exist_ok=True)
@@ -329,6 +332,8 @@ def run_campaign(jobs_, method, solver, timeout, grid_n, out, workers=1, progres
             what = row["missing"] if row["verdict"] == "incomplete" else row["failed"]
             progress(f"[{n}/{len(jobs_)}] {job_name(row)}: {row['verdict']}, {row['seconds']:.1f} s"
                      + (f" ({(what or [row['note'] or ''])[0][:100]})" if row["verdict"] != "correct" else ""))
+        if checkpoint:
+            checkpoint([r for r in rows if r is not None])
 
     if workers <= 1:
         for k, job in enumerate(jobs_):
@@ -342,7 +347,7 @@ def run_campaign(jobs_, method, solver, timeout, grid_n, out, workers=1, progres
     return rows
 
 
-def main(argv=None) -> int:
+def _parser():
     ap = argparse.ArgumentParser(prog="scripts/campaign.py", description=__doc__.splitlines()[0])
     ap.add_argument("designs", help="directory with designs.json (scripts/random_designs.py)")
     ap.add_argument("--method", choices=("chord", "ray"), default="chord")
@@ -360,50 +365,69 @@ def main(argv=None) -> int:
     ap.add_argument("--recheck", action="store_true",
                     help="judge the results of an earlier campaign in --out again, without tracing (after a "
                          "change of the checks); its times are kept")
-    args = ap.parse_args(argv)
-    root = Path(args.designs)
+    return ap
+
+
+def _previous(args, out):
+    """The earlier campaign's document for ``--recheck`` (or None); raises ValueError."""
+    if not args.recheck:
+        return None
+    try:
+        old = json.loads((out / "campaign.json").read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"--recheck: {out / 'campaign.json'}: {exc}") from None
+    if (old["method"], old["solver"]) != (args.method, args.solver):
+        raise ValueError(f"--recheck: {out} holds {old['method']}/{old['solver']} results")
+    return old
+
+
+def write_results(out, doc) -> None:
+    """``campaign.json``, ``campaign.md`` and ``summary.txt`` of a (possibly partial) campaign."""
+    (out / "campaign.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    (out / "campaign.md").write_text(markdown(doc))
+    (out / "summary.txt").write_text("\n".join(doc["summary"]) + "\n")
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    root, out = Path(args.designs), Path(args.out)
     try:
         manifest = json.loads((root / "designs.json").read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        print(f"campaign: error: {root / 'designs.json'}: {exc}", file=sys.stderr)
+        old = _previous(args, out)
+    except (OSError, json.JSONDecodeError, ValueError) as exc:
+        print(f"campaign: error: {exc}", file=sys.stderr)
         return 2
     if args.workers < 1 or args.timeout <= 0 or args.grid < 10:
         print("campaign: error: --workers >= 1, --timeout > 0 and --grid >= 10 are required", file=sys.stderr)
         return 2
     todo = jobs(manifest, root, not args.no_maximal, args.classes, args.limit, args.only)
-    if not todo:
-        print("campaign: error: no runs selected", file=sys.stderr)
-        return 2
-    out = Path(args.out)
     previous = None
-    if args.recheck:
-        try:
-            old = json.loads((out / "campaign.json").read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            print(f"campaign: error: --recheck: {out / 'campaign.json'}: {exc}", file=sys.stderr)
-            return 2
-        if (old["method"], old["solver"]) != (args.method, args.solver):
-            print(f"campaign: error: --recheck: {out} holds {old['method']}/{old['solver']} results", file=sys.stderr)
-            return 2
+    if old is not None:
         previous = {job_name(r): r for r in old["rows"]}
         todo = [j for j in todo if job_name(j) in previous]
         args.timeout, args.cpu_limit = old["timeout"], old.get("cpu_limit")
+    if not todo:
+        print("campaign: error: no runs selected", file=sys.stderr)
+        return 2
     t0, load0 = time.perf_counter(), os.getloadavg()
+    doc = {"schema": SCHEMA, "designs": str(root), "seed": manifest.get("seed"), "method": args.method,
+           "solver": args.solver, "timeout": args.timeout, "cpu_limit": args.cpu_limit, "grid": args.grid,
+           "workers": args.workers,
+           "command": shlex.join(["python", "scripts/campaign.py"] + (sys.argv[1:] if argv is None else list(argv))),
+           "traced_by": None if old is None else (old.get("traced_by") or old["command"]), "commit": _commit(), "runs": len(todo)}
+
+    def checkpoint(rows, final=False):
+        doc.update(seconds=time.perf_counter() - t0, partial=not final,
+                   load={"start": list(load0), "end": list(os.getloadavg()), "cpus": os.cpu_count()},
+                   summary=summary_lines(rows, args.method, args.solver), rows=rows)
+        write_results(out, doc)
+
+    out.mkdir(parents=True, exist_ok=True)
     rows = run_campaign(todo, args.method, args.solver, args.timeout, args.grid, out, args.workers,
                         progress=lambda m: print(m, file=sys.stderr, flush=True), cpu_limit=args.cpu_limit,
-                        previous=previous)
-    lines = summary_lines(rows, args.method, args.solver)
-    doc = {"schema": SCHEMA, "designs": str(root), "seed": manifest.get("seed"), "method": args.method,
-           "solver": args.solver, "timeout": args.timeout, "cpu_limit": args.cpu_limit, "grid": args.grid, "workers": args.workers,
-           "command": shlex.join(["python", "scripts/campaign.py"] + (sys.argv[1:] if argv is None else list(argv))),
-           "traced_by": old["command"] if args.recheck else None,
-           "commit": _commit(), "seconds": time.perf_counter() - t0,
-           "load": {"start": list(load0), "end": list(os.getloadavg()), "cpus": os.cpu_count()},
-           "summary": lines, "rows": rows}
-    (out / "campaign.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
-    (out / "campaign.md").write_text(markdown(doc))
-    (out / "summary.txt").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+                        previous=previous, checkpoint=checkpoint)
+    checkpoint(rows, final=True)
+    print("\n".join(doc["summary"]))
     return 0
 
 

@@ -1,8 +1,14 @@
-"""The random-design campaign of issue 12: the generator and the comparison with the exact grid.
+"""The random-design campaign of issue 12: the generator, the comparison with the exact grid, and a
+dozen generated designs traced by the whole ``python -m casws.trace`` process against the grid.
 
-The designs in tests/designs/ were written by ``scripts/random_designs.py --seed 1 --n 100 --pick ...``
-plus CuikSuite's PlanarParallel example; tests/designs/designs.json is the generator's manifest for
-them, so that ``python scripts/campaign.py tests/designs`` runs the same set.
+The designs in tests/designs/ were written by ``scripts/random_designs.py --seed 1 --n 100 --pick
+16 18 36 44 45 55 63 69 71 72 74`` (eleven of the baseline campaign's 100, picked to cover every
+family, several components, voids, a cusp-tipped void and a thin wedge, and the ways today's tracer
+fails) plus CuikSuite's PlanarParallel example; tests/designs/designs.json is the generator's
+manifest for them, so that ``python scripts/campaign.py tests/designs`` runs the same set.
+Designs that today's tracer gets wrong are marked xfail (strict): when one starts passing, the
+mark must go.  The file's time is mostly the dozen traces (today 2-5 s of CPU each, CuikSuite's
+example stopped at the 10 s CPU limit) and their reference grids (n = 200).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
 
+import campaign  # noqa: E402
 import campaign_check as cc  # noqa: E402
 import random_designs as rd  # noqa: E402
 
@@ -29,6 +36,11 @@ from casws.model import load_model, model_from_dict  # noqa: E402
 DESIGNS = Path(__file__).resolve().parent / "designs"
 MANIFEST = json.loads((DESIGNS / "designs.json").read_text())
 ENTRIES = {e["name"]: e for e in MANIFEST["designs"]}
+#: Reference grid of the traced designs (nodes per axis, tight box).
+GRID_N = 200
+#: CPU seconds a design's whole trace process may take here (the issue's targets: 2 s median, the
+#: CuikSuite example 5 s), and a wall-clock bound for a loaded machine.
+TRACE_CPU_LIMIT, TRACE_TIMEOUT = 10.0, 60.0
 
 
 # ------------------------------------------------------------------ the generator
@@ -222,3 +234,46 @@ def test_grid_counts_contact_rule(cuik):
     assert topo["raw"] == [4, 0]
     assert (topo["components"], topo["voids"]) == (3, 0)
     assert any(s["effect"].startswith("merged") for s in topo["sites"])
+
+
+# ------------------------------------------------------------------ the designs
+def _xfail(reason):
+    return pytest.mark.xfail(strict=True, reason=f"issue 12: {reason}")
+
+
+#: The committed designs: CuikSuite's example; two legs-only designs (rd1-072: two components); a joints
+#: design; two with a void (rd1-074's with two cusp-like tips); and six that today's tracer fails.
+NAMES = ["cuik-planar-parallel", "rd1-016-legs", "rd1-072-legs", "rd1-045-joints", "rd1-063-points",
+         "rd1-074-orientation", "rd1-069-joints", "rd1-044-legs", "rd1-071-points", "rd1-018-orientation",
+         "rd1-055-points", "rd1-036-legs"]
+#: What today's tracer (chord, LFOPC) gets wrong (scripts/BENCHMARKS.md, the baseline campaign).
+XFAIL = {
+    "cuik-planar-parallel": "CuikSuite's example runs for minutes (278 s, 62,310 sub-problems, then incomplete): "
+                            "the P-I logic loops at the contact of the middle component's two lobes",
+    "rd1-069-joints": "a void with a cusp tip and asymmetric joint limits: 'no boundary found' from two radiating "
+                      "points, 444 feasible samples outside every traced component (incomplete)",
+    "rd1-044-legs": "phantom voids: 'void near (18.07, 1.823) could not be traced' in a workspace without voids "
+                    "(incomplete)",
+    "rd1-071-points": "says complete with the area 0.82% short of the grid's (WRONG)",
+    "rd1-018-orientation": "says complete but a chord cuts the thin wedge tip of the small component: Hausdorff "
+                           "traced->grid about 2% D (WRONG)",
+    "rd1-055-points": "says complete with two P-I points inside the workspace, up to 1e-3 D from its boundary (WRONG)",
+    "rd1-036-legs": "says complete with a bifurcation point 2.4e-4 D inside the workspace: two constraints active "
+                    "at one phi, but another phi has slack there (WRONG)",
+}
+CASES = [pytest.param(n, marks=_xfail(XFAIL[n])) if n in XFAIL else n for n in NAMES]
+
+
+def test_cases_cover_the_designs():
+    assert sorted(NAMES) == sorted(ENTRIES) and set(XFAIL) <= set(NAMES)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_design_against_grid(name, tmp_path):
+    """The whole ``python -m casws.trace`` (chord, LFOPC) of a design, complete and correct against the grid."""
+    e = ENTRIES[name]
+    job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
+           "phi": None, "phi_range": None}
+    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, tmp_path, cpu_limit=TRACE_CPU_LIMIT)
+    what = row["missing"] if row["verdict"] == "incomplete" else (row["failed"] or [row["note"]])
+    assert row["verdict"] == "correct", f"{row['verdict']} after {row['seconds']:.1f} s: {what}"
