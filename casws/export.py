@@ -33,7 +33,7 @@ from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
 from .fileio import atomic_path, save_figure, write_json, write_text
-from .result import shoelace, winding
+from .geometry import shoelace, winding
 
 __all__ = ["FORMATS", "check_export_path", "export", "csv_text", "geojson", "write_dxf", "main"]
 

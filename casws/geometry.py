@@ -1,4 +1,10 @@
-"""Plane geometry primitives shared by the tracer, the result and the grid."""
+"""Plane geometry primitives: one routine per job, for the tracer, the result, the grid and
+the workspace classes.
+
+Plain numpy (the grid, the independent reference, imports it and nothing of the
+optimization path).  Polygons are (n, 2) vertex arrays, closed implicitly (the last vertex
+joins the first); counter-clockwise is positive.
+"""
 
 from __future__ import annotations
 
@@ -6,26 +12,101 @@ import math
 
 import numpy as np
 
+__all__ = ["rotate", "unit", "line_params", "crosses", "shoelace", "winding", "segment_distances",
+           "dist_to_polyline"]
 
-def _rot(v, ang):
+
+def rotate(v, ang):
+    """The 2-vector v rotated by ``ang`` radians counter-clockwise."""
     c, s = math.cos(ang), math.sin(ang)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
-def _unit(v):
+def unit(v):
+    """v / |v|, or v itself when it is zero."""
     n = float(np.hypot(v[0], v[1]))
     return np.asarray(v, float) / n if n > 0 else np.asarray(v, float)
 
 
-def _seg_intersect(p1, p2, q1, q2):
-    """Intersection parameters (t, s) of segments p1p2 and q1q2, or None."""
-    d1, d2 = p2 - p1, q2 - q1
-    den = d1[0] * d2[1] - d1[1] * d2[0]
-    if abs(den) < 1e-300:
-        return None
-    r = q1 - p1
-    t = (r[0] * d2[1] - r[1] * d2[0]) / den
-    s = (r[0] * d1[1] - r[1] * d1[0]) / den
-    if 0.0 <= t <= 1.0 and 0.0 <= s <= 1.0:
-        return t, s
-    return None
+def line_params(p, d1, q, d2):
+    """Where the lines p + t d1 and q + u d2 meet: (den, t, u), broadcast over leading axes.
+
+    ``den`` is the cross product d1 x d2; where it is zero (parallel lines) t and u are
+    inf or nan, so callers test ``den`` first.  Segment p0p1 and q0q1 intersect where
+    ``0 <= t <= 1`` and ``0 <= u <= 1`` with ``d1 = p1 - p0`` and ``d2 = q1 - q0``.
+    """
+    p, d1, q, d2 = (np.asarray(v, float) for v in (p, d1, q, d2))
+    den = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    r = q - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (r[..., 0] * d2[..., 1] - r[..., 1] * d2[..., 0]) / den
+        u = (r[..., 0] * d1[..., 1] - r[..., 1] * d1[..., 0]) / den
+    return den, t, u
+
+
+def crosses(a, b, segs, eps=1e-9):
+    """True when segment ab crosses one of the segments ``segs`` ((n, 2, 2): ends c, e) in
+    their interiors (both parameters in (eps, 1 - eps): touching at an end is no crossing)."""
+    segs = np.asarray(segs, float)
+    if len(segs) == 0:
+        return False
+    c, e = segs[:, 0], segs[:, 1]
+    den, t, s = line_params(a, np.asarray(b, float) - a, c, e - c)
+    return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
+
+
+def shoelace(xy) -> float:
+    """Signed area of a closed polygon given by its (n, 2) vertices (positive counter-clockwise)."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    if len(xy) < 3:
+        return 0.0
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def winding(xy, pts) -> np.ndarray:
+    """Winding numbers of the closed polygon ``xy`` about each point of ``pts``.
+
+    Edges are taken half-open in y (a vertex at a point's height counts as below it), so a
+    point's ray to +x meets each crossing once; for a simple polygon the result is 0
+    outside and +1 (counter-clockwise) or -1 (clockwise) inside.
+    """
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    if len(xy) < 3:
+        return np.zeros(len(pts), dtype=int)
+    a = xy[None, :, :] - pts[:, None, :]
+    b = np.roll(xy, -1, axis=0)[None, :, :] - pts[:, None, :]
+    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    up = (a[..., 1] <= 0) & (b[..., 1] > 0) & (cross > 0)
+    down = (a[..., 1] > 0) & (b[..., 1] <= 0) & (cross < 0)
+    return up.sum(axis=1) - down.sum(axis=1)
+
+
+def segment_distances(pts, a, b) -> np.ndarray:
+    """Distances (n, m) from the points ``pts`` (n, 2) to the segments ``a[j] -> b[j]`` (m, 2 each)."""
+    pts, a, b = (np.asarray(v, float).reshape(-1, 2) for v in (pts, a, b))
+    ab = b - a
+    den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
+    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / den[None], 0.0, 1.0)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.sqrt(((pts[:, None, :] - proj) ** 2).sum(axis=2))
+
+
+def dist_to_polyline(pts, poly, closed=True, block=512) -> np.ndarray:
+    """Distance of each point of ``pts`` (n, 2) to the polyline ``poly`` (closed or open).
+
+    Evaluated in blocks of ``block`` points so that the memory stays small.
+    """
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    poly = np.asarray(poly, float).reshape(-1, 2)
+    if len(poly) == 0:
+        return np.full(len(pts), np.inf)
+    if len(poly) == 1:
+        return np.hypot(*(pts - poly[0]).T)
+    a = poly if closed else poly[:-1]
+    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    out = np.empty(len(pts))
+    for k in range(0, len(pts), block):
+        out[k:k + block] = segment_distances(pts[k:k + block], a, b).min(axis=1)
+    return out

@@ -61,6 +61,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .geometry import shoelace, winding
+
 __all__ = ["TOL", "GridResult", "membership", "class_membership", "phi_intervals", "feasible_at", "feasible_phi", "margins",
            "default_bbox", "grid_workspace", "shoelace", "lens_area", "annuli_area"]
 
@@ -658,24 +660,6 @@ def _joint(leg, X, Y, PHI):
     return X + c * px - s * py - bx, Y + s * px + c * py - by
 
 
-def shoelace(points) -> float:
-    """Signed area of a closed polygon (positive counter-clockwise)."""
-    p = np.asarray(points, float)
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-
-
-def _inside_polygon(pt, poly) -> bool:
-    """Even-odd ray casting."""
-    x, y = pt
-    px, py = poly[:, 0], poly[:, 1]
-    qx, qy = np.roll(px, -1), np.roll(py, -1)
-    cross = (py > y) != (qy > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xint = px + (y - py) * (qx - px) / (qy - py)
-    return bool(np.count_nonzero(cross & (x < xint)) % 2)
-
-
 # Cell corners counter-clockwise: 0 = (j, i), 1 = (j, i+1), 2 = (j+1, i+1), 3 = (j+1, i);
 # cell edge k joins corner k to corner k+1: 0 bottom, 1 right, 2 top, 3 left.
 def _march(inside, centre_inside):
@@ -866,7 +850,7 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
             # A void belongs to the smallest outer loop around it.
             best = None
             for o in reversed(outers):
-                if _inside_polygon(polys[k][0], polys[o]):
+                if winding(polys[o], polys[k][0])[0] != 0:     # simple polygons: even-odd
                     best = o
                     break
             comp[k] = comp.get(best, -1) if best is not None else -1

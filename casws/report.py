@@ -35,7 +35,7 @@ import numpy as np
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
 from .fileio import load_json, write_json, write_text
-from .result import dist_to_polyline
+from .geometry import dist_to_polyline
 
 __all__ = ["directed_hausdorff", "model_rows", "class_choice", "class_grid_n", "class_rows", "main"]
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from .errors import ModelError
 from .fileio import load_json, save_figure, write_json
+from .geometry import dist_to_polyline, segment_distances, shoelace, winding
 
 __all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding", "dist_to_polyline",
            "segment_distances", "check_result"]
@@ -57,58 +58,6 @@ class Loop:
     def signed_area(self) -> float:
         """Shoelace area, positive for a counter-clockwise loop."""
         return shoelace(self.xy)
-
-
-def shoelace(xy) -> float:
-    """Signed area of a closed polygon given by its (n, 2) vertices."""
-    xy = np.asarray(xy, float).reshape(-1, 2)
-    if len(xy) < 3:
-        return 0.0
-    x, y = xy[:, 0], xy[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-
-
-def winding(xy, pts) -> np.ndarray:
-    """Winding numbers of the closed polygon ``xy`` about each point of ``pts``."""
-    xy = np.asarray(xy, float).reshape(-1, 2)
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    if len(xy) < 3:
-        return np.zeros(len(pts), dtype=int)
-    a = xy[None, :, :] - pts[:, None, :]
-    b = np.roll(xy, -1, axis=0)[None, :, :] - pts[:, None, :]
-    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    up = (a[..., 1] <= 0) & (b[..., 1] > 0) & (cross > 0)
-    down = (a[..., 1] > 0) & (b[..., 1] <= 0) & (cross < 0)
-    return up.sum(axis=1) - down.sum(axis=1)
-
-
-def segment_distances(pts, a, b) -> np.ndarray:
-    """Distances (n, m) from the points ``pts`` (n, 2) to the segments ``a[j] -> b[j]`` (m, 2 each)."""
-    pts, a, b = (np.asarray(v, float).reshape(-1, 2) for v in (pts, a, b))
-    ab = b - a
-    den = np.maximum((ab ** 2).sum(axis=1), 1e-300)
-    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / den[None], 0.0, 1.0)
-    proj = a[None] + t[..., None] * ab[None]
-    return np.sqrt(((pts[:, None, :] - proj) ** 2).sum(axis=2))
-
-
-def dist_to_polyline(pts, poly, closed=True, block=512) -> np.ndarray:
-    """Distance of each point of ``pts`` (n, 2) to the polyline ``poly`` (closed or open).
-
-    Evaluated in blocks of ``block`` points so that the memory stays small.
-    """
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    poly = np.asarray(poly, float).reshape(-1, 2)
-    if len(poly) == 0:
-        return np.full(len(pts), np.inf)
-    if len(poly) == 1:
-        return np.hypot(*(pts - poly[0]).T)
-    a = poly if closed else poly[:-1]
-    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
-    out = np.empty(len(pts))
-    for k in range(0, len(pts), block):
-        out[k:k + block] = segment_distances(pts[k:k + block], a, b).min(axis=1)
-    return out
 
 
 @dataclass

@@ -61,8 +61,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .geometry import line_params, segment_distances, winding
 from .model import JointLimit, Leg, Manipulator
-from .result import BoundaryPoint, Workspace, segment_distances, winding
+from .result import BoundaryPoint, Workspace
 
 __all__ = ["CLASSES", "SPACING", "check_spec", "add_class_arguments", "class_arguments", "orientation_record", "frozen_model", "inclusive_model",
            "WorstCase", "trace_class"]
@@ -604,11 +605,7 @@ def _separation(a: Workspace, b: Workspace):
         if (sum(winding(lp.xy, pts) for lp in ws.loops) > 0).any():
             return None
     r, s = p1 - p0, q1 - q0
-    w = q0[None, :, :] - p0[:, None, :]
-    den = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (w[..., 0] * s[None, :, 1] - w[..., 1] * s[None, :, 0]) / den
-        u = (w[..., 0] * r[:, None, 1] - w[..., 1] * r[:, None, 0]) / den
+    den, t, u = line_params(p0[:, None, :], r[:, None, :], q0[None, :, :], s[None, :, :])
     if np.any((den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
         return None
     # without a crossing, two segments are closest at an end of one of them
@@ -705,11 +702,8 @@ def _corner(xy, i):
     a0, a1, b1, b0 = xy[(i - 1) % n], xy[i], xy[(i + 1) % n], xy[(i + 2) % n]
     mid = 0.5 * (a1 + b1)
     da, db = a1 - a0, b1 - b0
-    den = da[0] * db[1] - da[1] * db[0]
+    den, t, u = line_params(a1, da, b1, db)
     if abs(den) > 1e-12 * float(np.dot(da, da) + np.dot(db, db)):
-        r = b1 - a1
-        t = (r[0] * db[1] - r[1] * db[0]) / den
-        u = (r[0] * da[1] - r[1] * da[0]) / den
         c = a1 + t * da
         reach = max(np.hypot(*(b1 - a1)), np.hypot(*da), np.hypot(*db))
         if t > 0 and u > 0 and np.hypot(*(c - mid)) <= reach:

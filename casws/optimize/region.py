@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..expr import ExprError, parse_number
-from ..result import segment_distances, shoelace, winding
+from ..geometry import segment_distances, shoelace, winding
 
 __all__ = ["Region", "load_region", "region_from_dict", "FORMS"]
 

@@ -57,7 +57,7 @@ tracer         the driver (:class:`Tracer`) and :func:`trace_workspace`
 
 from __future__ import annotations
 
-from ..result import dist_to_polyline as _dist_to_polyline
+from ..geometry import dist_to_polyline as _dist_to_polyline
 from .options import TraceError, TraceOptions
 from .state import _Pt
 from .tracer import METHODS, Tracer, trace_workspace

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..geometry import _unit
+from ..geometry import unit
 from ..problems import bifurcation_family, bifurcation_weights
 from .state import _Pt
 
@@ -71,7 +71,7 @@ class BifurcationMixin:
                     best = (da + db, u, w, names)
             if best is not None:
                 _, u, w, names = best
-                out.append(_Pt(u, w, tuple(names), _unit(a.s1 + b.s1), bif=True, label=self.label(names)))
+                out.append(_Pt(u, w, tuple(names), unit(a.s1 + b.s1), bif=True, label=self.label(names)))
             elif self.m.has_w and len(a.active) >= dof - 1 and len(b.active) >= dof - 1:
                 # No corner in x-y-phi: the two paths may cross only in the x-y plane, at two
                 # orientations, a P-I point (4.2.6) between neighbours on different paths.

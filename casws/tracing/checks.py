@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..result import dist_to_polyline as _dist_to_polyline, winding
+from ..geometry import crosses, dist_to_polyline, segment_distances, winding
 
 
 class ChecksMixin:
@@ -68,12 +68,8 @@ class ChecksMixin:
                 # A loop that passes through a pinch (two parts of the workspace touching at
                 # a point, e.g. tangent leg circles) runs by this segment a second time there.
                 others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-                if len(others):
-                    pa, pd = a[others], d[others]
-                    t = np.clip(((mid[k] - pa) * pd).sum(axis=1) / np.maximum((pd ** 2).sum(axis=1), 1e-300),
-                                0.0, 1.0)
-                    if np.hypot(*(mid[k] - pa - t[:, None] * pd).T).min() <= 0.1 * ln[i]:
-                        continue
+                if len(others) and segment_distances(mid[k], a[others], b[others]).min() <= 0.1 * ln[i]:
+                    continue
                 bad.append(int(i))
         return bad
 
@@ -116,14 +112,7 @@ class ChecksMixin:
         a, b = xy, np.roll(xy, -1, axis=0)
         for i in np.asarray(idx, int) % n:
             j = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-            p, r = a[i], b[i] - a[i]
-            q, s = a[j], b[j] - a[j]
-            den = r[0] * s[:, 1] - r[1] * s[:, 0]
-            ok = np.abs(den) > 1e-300
-            w = q - p
-            t = np.where(ok, (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / np.where(ok, den, 1.0), -1.0)
-            v = np.where(ok, (w[:, 0] * r[1] - w[:, 1] * r[0]) / np.where(ok, den, 1.0), -1.0)
-            if np.any(ok & (t > 1e-9) & (t < 1 - 1e-9) & (v > 1e-9) & (v < 1 - 1e-9)):
+            if crosses(a[i], b[i], np.stack([a[j], b[j]], axis=1)):
                 return True
         return False
 
@@ -139,7 +128,7 @@ class ChecksMixin:
                     continue
                 for p, q in ((a, b), (b, a)):
                     inside = winding(q.xy, p.xy) > 0
-                    if inside.any() and (_dist_to_polyline(p.xy[inside], q.xy) > 0.1 * self.l).any():
+                    if inside.any() and (dist_to_polyline(p.xy[inside], q.xy) > 0.1 * self.l).any():
                         pairs.append((a.component, b.component))
                         break
         return pairs
@@ -153,5 +142,5 @@ class ChecksMixin:
         for _, _, lp, closed in loops:
             xy = np.array([p.u for p in lp])
             w += winding(xy, pts)
-            near |= _dist_to_polyline(pts, xy) < max(self.l, 0.5 * self.sample_spacing)
+            near |= dist_to_polyline(pts, xy) < max(self.l, 0.5 * self.sample_spacing)
         return np.flatnonzero((w <= 0) & ~near)

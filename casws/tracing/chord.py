@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..geometry import _rot, _seg_intersect, _unit
+from ..geometry import line_params, rotate, unit
 from .state import _Pt
 
 
@@ -29,7 +29,7 @@ class ChordMixin:
     def _point_of(self, pt: _Pt, r, direction):
         u, w = self.uw_of(r.x)
         # (4.10) / (4.13): the new reference vector is perpendicular to s2 and points out.
-        s1 = _rot(_unit(u - pt.u), -direction * math.pi / 2)
+        s1 = rotate(unit(u - pt.u), -direction * math.pi / 2)
         return _Pt(u, w, self.model_active(r), s1)
 
     def _arc_check(self, pt: _Pt, omega, direction, k=12):
@@ -56,7 +56,7 @@ class ChordMixin:
 
     def chord_step(self, pt: _Pt, direction: float, phi_sign: float):
         """Problem (b) from pt: the next boundary point on the circle of radius l, or None."""
-        tangent = _rot(pt.s1, direction * math.pi / 2)
+        tangent = rotate(pt.s1, direction * math.pi / 2)
         best = None
         # Start on the circle where the boundary most likely continues (along the previous
         # chord, i.e. perpendicular to s1) with the previous orientation; other starts only
@@ -67,7 +67,7 @@ class ChordMixin:
         if pt.w is not None:
             starts += [(a, dp) for a in (0.6, 1.2, 1.8, 2.4) for dp in (0.8, -0.8)]
         for ang, dphi in starts:
-            d = _rot(tangent, direction * ang)
+            d = rotate(tangent, direction * ang)
             w0 = None if pt.w is None else pt.w + dphi
             r = self._solve_chord(pt, self.x_of(pt.u + self.l * d, w0), direction, phi_sign)
             if r.success:
@@ -164,9 +164,13 @@ class ChordMixin:
     @staticmethod
     def _crossing(a, b, poly):
         """First crossing of segment ab with the open polyline ``poly``: (j, point) or None."""
-        best = None
-        for j in range(len(poly) - 1):
-            t = _seg_intersect(a, b, np.asarray(poly[j]), np.asarray(poly[j + 1]))
-            if t is not None and t[0] > 1e-9 and (best is None or t[0] < best[0]):
-                best = (t[0], j, a + t[0] * (b - a))
-        return None if best is None else (best[1], best[2])
+        if len(poly) < 2:
+            return None
+        q = np.asarray(poly, float)
+        den, t, s = line_params(a, b - a, q[:-1], q[1:] - q[:-1])
+        # segments that meet ab (ends included), ahead of a; the nearest, the first on a tie
+        hit = np.flatnonzero(~(np.abs(den) < 1e-300) & (t >= 0.0) & (t <= 1.0) & (s >= 0.0) & (s <= 1.0) & (t > 1e-9))
+        if len(hit) == 0:
+            return None
+        j = int(hit[np.argmin(t[hit])])
+        return j, a + t[j] * (b - a)

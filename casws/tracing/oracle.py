@@ -14,8 +14,8 @@ import casadi as ca
 import numpy as np
 
 from ..compiled import compiled
+from ..geometry import unit
 from ..model import Manipulator
-from ..geometry import _unit
 
 
 @lru_cache(maxsize=None)
@@ -227,5 +227,5 @@ class OracleMixin:
     def on_boundary(self, u, s1, w=None):
         """True when no configuration reaches a point a little outside u along s1."""
         eps = self.opts.check_eps * self.l
-        ok, _ = self.reachable(u + eps * _unit(s1))
+        ok, _ = self.reachable(u + eps * unit(s1))
         return not ok

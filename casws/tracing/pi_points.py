@@ -9,9 +9,8 @@ import math
 
 import numpy as np
 
-from ..geometry import _unit
+from ..geometry import dist_to_polyline, unit
 from ..problems import pi_point_problem
-from ..result import dist_to_polyline as _dist_to_polyline
 from .state import _Pt
 
 
@@ -24,7 +23,7 @@ class PiPointsMixin:
         Returns the new list of points (old branch up to the P-I point, the
         P-I point, the new branch up to the jump point), or None.
         """
-        s = _unit(new.s1)
+        s = unit(new.s1)
         b0 = self._outwards(_Pt(new.u, new.w, new.active, s), s)   # problem (i) out to the boundary
         if b0 is None:
             return None
@@ -58,7 +57,7 @@ class PiPointsMixin:
         u, w1, _ = sol
         # the segment of the path (the last few chords, or cur -> new) nearest the P-I point
         poly = [p.u for p in pts[-4:]] + [new.u]
-        d = [float(_dist_to_polyline(u[None], np.array(poly[j:j + 2]), closed=False)[0])
+        d = [float(dist_to_polyline(u[None], np.array(poly[j:j + 2]), closed=False)[0])
              for j in range(len(poly) - 1)]
         j = int(np.argmin(d))
         if d[j] > 0.25 * self.l:
@@ -106,10 +105,10 @@ class PiPointsMixin:
                 j = (j + 1) % n
             a, b = pts[i], pts[j]
             sol = self._pi_solve(a, b) if min(len(a.active), len(b.active)) >= self.m.dof - 1 else None
-            if sol is not None and float(_dist_to_polyline(sol[0][None], np.array([a.u, b.u]), closed=False)[0]) \
+            if sol is not None and float(dist_to_polyline(sol[0][None], np.array([a.u, b.u]), closed=False)[0]) \
                     <= self.l:
                 act = tuple(sorted(set(a.active) | set(b.active)))
-                out.append(_Pt(sol[0], sol[1], act, _unit(a.s1 + b.s1), pi=True))
+                out.append(_Pt(sol[0], sol[1], act, unit(a.s1 + b.s1), pi=True))
         return out
 
     def _refine_pi(self, xpt, a: _Pt, b: _Pt):
@@ -151,4 +150,4 @@ class PiPointsMixin:
         u, w1, _ = sol
         if not self._between(u, a.u, b.u, prev, nxt):
             return None
-        return _Pt(u, w1, tuple(sorted(set(a.active) | set(b.active))), _unit(a.s1 + b.s1), pi=True)
+        return _Pt(u, w1, tuple(sorted(set(a.active) | set(b.active))), unit(a.s1 + b.s1), pi=True)

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ..geometry import crosses
 from .state import _Pt
 
 
@@ -267,7 +268,7 @@ class RayMixin:
         on the boundary, at a jump (step (iv): longer than twice the previous
         spacing and than four times the ray increment's arc at that distance
         from u0) and at a segment that would cross the boundary traced so far
-        (``others``, segments as in :meth:`_crosses`).
+        (``others``, segments as in :func:`~casws.geometry.crosses`).
         """
         out = []
         last, prev = start.u, 0.0
@@ -282,24 +283,9 @@ class RayMixin:
             arc = step * max(np.hypot(*(t.u - u0)), np.hypot(*(last - u0)))
             if dstep > 2.0 * max(prev, 2.0 * arc):
                 return out, k
-            if not (t.bnd if t.bnd is not None else self.on_boundary(t.u, t.s1)) or self._crosses(last, t.u, others):
+            if not (t.bnd if t.bnd is not None else self.on_boundary(t.u, t.s1)) or crosses(last, t.u, others):
                 return out, k
             out.append(t)
             last, prev = t.u, dstep
             x = self.x_of(t.u, t.w)
         return out, len(angles)
-
-    @staticmethod
-    def _crosses(a, b, segs):
-        """True when segment ab crosses one of the segments ``segs`` ((n, 2, 2): ends c, e)."""
-        if len(segs) == 0:
-            return False
-        c, e = segs[:, 0], segs[:, 1]
-        d1, d2 = b - a, e - c
-        den = d1[0] * d2[:, 1] - d1[1] * d2[:, 0]
-        r = c - a
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (r[:, 0] * d2[:, 1] - r[:, 1] * d2[:, 0]) / den
-            s = (r[:, 0] * d1[1] - r[:, 1] * d1[0]) / den
-        eps = 1e-9
-        return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))

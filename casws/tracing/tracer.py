@@ -10,10 +10,10 @@ import time
 
 import numpy as np
 
-from ..geometry import _unit
+from ..geometry import shoelace, unit
 from ..model import Manipulator, load_model
 from ..problems import chord_problem, nearest_problem, radiating_problem, ray_problem
-from ..result import BoundaryPoint, Loop, Workspace, shoelace
+from ..result import BoundaryPoint, Loop, Workspace
 from ..solvers import get_solver
 from .bifurcation import BifurcationMixin
 from .checks import ChecksMixin
@@ -191,7 +191,7 @@ class Tracer(OracleMixin, ChordMixin, RayMixin, PiPointsMixin, BifurcationMixin,
 
     def ray_point(self, u0, w0, s, x0=None, sense=1.0, phi_sign=0.0):
         """Problem (i)/(a) from u0 along s; returns (result, u, w)."""
-        s = _unit(s)
+        s = unit(s)
         x0 = self.x_of(u0, w0) if x0 is None else x0
         r = self.solve(self.ray, x0, self.ray.pack(u0=u0, s=s, sense=sense, phi_sign=phi_sign), "ray")
         u, w = self.uw_of(r.x)
@@ -235,7 +235,7 @@ class Tracer(OracleMixin, ChordMixin, RayMixin, PiPointsMixin, BifurcationMixin,
             # rays resolve (it then runs round the outer boundary): the void as swept is kept
             # and the refinement and the segment check of run() decide
             return pts, len(pts) >= 3
-        start = _Pt(ub, wb, act, _unit(s_in))
+        start = _Pt(ub, wb, act, unit(s_in))
         pts, closed, _ = self.chord_loop(start, 1.0, phi_sign)
         return pts, closed
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..result import dist_to_polyline as _dist_to_polyline, segment_distances, shoelace, winding
+from ..geometry import dist_to_polyline, segment_distances, shoelace, winding
 
 
 class VoidsMixin:
@@ -23,11 +23,11 @@ class VoidsMixin:
             r, ub, wb = self.ray_point(u0, w0, s)
             if not r.success:
                 continue
-            if _dist_to_polyline(ub[None], outer)[0] < 2 * self.l:
+            if dist_to_polyline(ub[None], outer)[0] < 2 * self.l:
                 continue
             if winding(outer, ub[None])[0] <= 0:
                 continue
-            if any(_dist_to_polyline(ub[None], v)[0] < 2 * self.l for v in known):
+            if any(dist_to_polyline(ub[None], v)[0] < 2 * self.l for v in known):
                 continue
             if not self.on_boundary(ub, s):
                 continue
@@ -49,7 +49,7 @@ class VoidsMixin:
             for _, _, lp, _ in loops:
                 xy = np.array([p.u for p in lp])
                 w += winding(xy, bad)
-                near |= _dist_to_polyline(bad, xy) < max(2 * self.l, self.sample_spacing)
+                near |= dist_to_polyline(bad, xy) < max(2 * self.l, self.sample_spacing)
             idx = np.flatnonzero((w > 0) & ~near)
             if len(idx) == 0:
                 return
@@ -163,7 +163,7 @@ class VoidsMixin:
         a, b = xy[idx], xy[(idx + 1) % n]
         for v in voids:
             v = np.asarray(v, float).reshape(-1, 2)
-            ends = _dist_to_polyline(xy, v)                          # the segments' ends to the void
+            ends = dist_to_polyline(xy, v)                           # the segments' ends to the void
             d = np.minimum(ends[idx], ends[(idx + 1) % n])
             for k in range(0, len(idx), 512):                       # the void's points to the segments
                 sl = slice(k, k + 512)
