@@ -34,29 +34,55 @@ __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_pro
 TWO_PI = 2.0 * np.pi
 
 
-def _vars(model):
-    """Scaled decision symbols and the physical (u, w) they stand for."""
+def _vars(model, fixed_w=False):
+    """Scaled decision symbols and the physical (u, w) they stand for.
+
+    With ``fixed_w`` (a model with an orientation coordinate) phi is not a decision
+    variable but the symbol returned last, which the builder appends to p as
+    parameter ``w``: the problem at a fixed orientation (constant, total and
+    dextrous workspaces, :mod:`casws.workspaces`).  Otherwise that symbol is empty.
+    """
     L = model.length_scale
-    z = ca.SX.sym("z", 2 + model.nw)
+    fixed = bool(fixed_w and model.has_w)
+    z = ca.SX.sym("z", 2 + (0 if fixed else model.nw))
     u = L * z[0:2]
-    w = z[2:3] if model.has_w else ca.SX(0, 1)
     index = {"u": slice(0, 2)}
-    if model.has_w:
+    wpar = ca.SX.sym("w", 1) if fixed else ca.SX(0, 1)
+    if fixed:
+        w = wpar
+    elif model.has_w:
+        w = z[2:3]
         index["w"] = slice(2, 3)
-    return z, u, w, index
+    else:
+        w = ca.SX(0, 1)
+    return z, u, w, index, wpar
 
 
-def model_constraints(model, u, w):
+def _with_w(p, pindex, pdefault, wpar):
+    """p extended by the orientation parameter of a fixed-orientation problem (if any)."""
+    if wpar.numel() == 0:
+        return p, pindex, pdefault
+    n = p.numel()
+    return ca.vertcat(p, wpar), {**pindex, "w": slice(n, n + 1)}, {**pdefault, "w": 0.0}
+
+
+def model_constraints(model, u, w, fixed_w=False):
     """Scaled margins of the model's inequality constraints and their unit factors.
 
     Returns ``(g, names, gscale)``: g >= 0 when satisfied, length margins
     divided by L (4.2.8); ``gscale`` turns them back into the constraint's own
-    unit.
+    unit.  With ``fixed_w`` the orientation limits (2.3) are left out: phi is a
+    parameter there, checked by the caller, and its constant margins would only
+    look active.
     """
     L = model.length_scale
     m = model.margin_expr(u, w)
     gscale = np.array([L if unit == "length" else 1.0 for unit in model.constraint_units])
-    return m / ca.DM(gscale), model.constraint_names, gscale
+    g, names = m / ca.DM(gscale), model.constraint_names
+    if fixed_w and model.has_w and model.orientation:
+        keep = [i for i, n in enumerate(names) if not n.startswith("phi.")]
+        g, names, gscale = g[keep], tuple(names[i] for i in keep), gscale[keep]
+    return g, names, gscale
 
 
 def encode(model, u, w=None) -> np.ndarray:
@@ -101,14 +127,14 @@ def _problem(model, kind, z, p, f, g_parts, index, pindex, pdefault, meta=None):
                    gscale=np.array(gscale), pdefault=pdefault, meta=meta)
 
 
-def _model_part(model, u, w):
-    g, names, gscale = model_constraints(model, u, w)
+def _model_part(model, u, w, fixed_w=False):
+    g, names, gscale = model_constraints(model, u, w, fixed_w)
     n = len(names)
     return (g, names, [0.0] * n, [np.inf] * n, gscale)
 
 
 @lru_cache(maxsize=None)
-def ray_problem(model, phi_weight: float = 1.0) -> Problem:
+def ray_problem(model, phi_weight: float = 1.0, fixed_w: bool = False) -> Problem:
     """Problem (i)/(a): the boundary point on the ray from u0 along s.
 
     maximize ``||u - u0||`` (2.2.3) on the line ``cross(u - u0, s) = 0`` with
@@ -119,27 +145,29 @@ def ray_problem(model, phi_weight: float = 1.0) -> Problem:
     redundancy modification ``-/+ phi_weight * phi`` of (5.8).
 
     Parameters p: ``u0`` (2), ``s`` (2, unit), ``sense`` (default 1),
-    ``phi_sign`` (default 0).
+    ``phi_sign`` (default 0); with ``fixed_w`` also ``w``, the orientation (see
+    :func:`_vars`; phi_sign then has no effect).
     """
     L = model.length_scale
-    z, u, w, index = _vars(model)
+    z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 6)
     u0, s, sense, phi_sign = p[0:2], p[2:4], p[4], p[5]
     d = (u - u0) / L
     reach = ca.dot(d, s)
     f = -sense * reach
-    if model.has_w:
+    if "w" in index:
         f = f - phi_sign * phi_weight * w[0]            # (5.8): maximize ||u - u0|| +/- phi
     line = d[0] * s[1] - d[1] * s[0]                    # h(u, s) = 0: u on the line through u0 along s
-    parts = [_model_part(model, u, w),
+    parts = [_model_part(model, u, w, fixed_w),
              (ca.vertcat(line, reach), ("ray.line", "ray.forward"), [0.0, 0.0], [0.0, np.inf], [L, L])]
     pindex = {"u0": slice(0, 2), "s": slice(2, 4), "sense": slice(4, 5), "phi_sign": slice(5, 6)}
-    return _problem(model, "ray", z, p, f, parts, index, pindex, {"sense": 1.0, "phi_sign": 0.0},
-                    {"phi_weight": phi_weight})
+    p, pindex, pdefault = _with_w(p, pindex, {"sense": 1.0, "phi_sign": 0.0}, wpar)
+    return _problem(model, "ray", z, p, f, parts, index, pindex, pdefault,
+                    {"phi_weight": phi_weight, "fixed_w": bool(wpar.numel())})
 
 
 @lru_cache(maxsize=None)
-def chord_problem(model, phi_weight: float = 1.0, omega_weight: float = 1.0) -> Problem:
+def chord_problem(model, phi_weight: float = 1.0, omega_weight: float = 1.0, fixed_w: bool = False) -> Problem:
     """Problem (b): the next boundary point on the circle of radius l about u_b.
 
     minimize omega (4.9), the angle from the outward reference vector s1 to
@@ -153,10 +181,11 @@ def chord_problem(model, phi_weight: float = 1.0, omega_weight: float = 1.0) -> 
 
     Parameters p: ``ub`` (2), ``s1`` (2, unit), ``l`` (chord length),
     ``direction`` (+1 counter-clockwise, -1 clockwise; default +1),
-    ``phi_sign`` (default 0).
+    ``phi_sign`` (default 0); with ``fixed_w`` also ``w``, the orientation
+    (see :func:`_vars`).
     """
     L = model.length_scale
-    z, u, w, index = _vars(model)
+    z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 7)
     ub, s1, chord, direction, phi_sign = p[0:2], p[2:4], p[4], p[5], p[6]
     d = (u - ub) / L                                       # s2 (4.8), scaled
@@ -167,14 +196,15 @@ def chord_problem(model, phi_weight: float = 1.0, omega_weight: float = 1.0) -> 
     om = ca.atan2(alpha, ca.dot(s1, d))
     omega = ca.if_else(om < 0, om + TWO_PI, om)
     f = omega_weight * omega
-    if model.has_w:
+    if "w" in index:
         f = f - phi_sign * phi_weight * w[0]               # (5.9): minimize omega +/- phi
     circle = (ca.sumsqr(d) - lam ** 2) / (2 * lam)         # h(u, l) = 0 of problem (b)
-    parts = [_model_part(model, u, w), (circle, ("chord.circle",), [0.0], [0.0], [L])]
+    parts = [_model_part(model, u, w, fixed_w), (circle, ("chord.circle",), [0.0], [0.0], [L])]
     pindex = {"ub": slice(0, 2), "s1": slice(2, 4), "l": slice(4, 5), "direction": slice(5, 6),
               "phi_sign": slice(6, 7)}
-    return _problem(model, "chord", z, p, f, parts, index, pindex, {"direction": 1.0, "phi_sign": 0.0},
-                    {"phi_weight": phi_weight, "omega_weight": omega_weight})
+    p, pindex, pdefault = _with_w(p, pindex, {"direction": 1.0, "phi_sign": 0.0}, wpar)
+    return _problem(model, "chord", z, p, f, parts, index, pindex, pdefault,
+                    {"phi_weight": phi_weight, "omega_weight": omega_weight, "fixed_w": bool(wpar.numel())})
 
 
 @lru_cache(maxsize=None)
@@ -224,7 +254,7 @@ def bifurcation_problem(model, active, collinear: str | None = None) -> Problem:
 def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem:
     bifurcation_weights(model, active, collinear)        # unknown names: KeyError
     L = model.length_scale
-    z, u, w, index = _vars(model)
+    z, u, w, index, _ = _vars(model)
     g, names, _ = model_constraints(model, u, w)
     idx = [names.index(n) for n in active]
     f = ca.sumsqr(g[idx]) if idx else ca.SX(0)
@@ -238,7 +268,7 @@ def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem
 
 
 @lru_cache(maxsize=None)
-def bifurcation_family(model) -> Problem:
+def bifurcation_family(model, fixed_w: bool = False) -> Problem:
     """Every bifurcation least squares of a model as one problem: the active set and the
     collinear leg are parameters.
 
@@ -248,16 +278,20 @@ def bifurcation_family(model) -> Problem:
     :func:`bifurcation_weights` it is (3.22) or (3.23) exactly as
     :func:`bifurcation_problem` builds them, but one problem serves every
     active set, so that a solver builds one kernel for all the bifurcation
-    points of a trace instead of one per active set.
+    points of a trace instead of one per active set.  With ``fixed_w``, at the
+    orientation ``w`` (a parameter, :func:`_vars`), over the model's constraints
+    without the orientation limits.
     """
-    z, u, w, index = _vars(model)
-    g, names, _ = model_constraints(model, u, w)
+    z, u, w, index, wpar = _vars(model, fixed_w)
+    g, names, _ = model_constraints(model, u, w, fixed_w)
     m, nl = len(names), len(model.legs)
     p = ca.SX.sym("p", m + nl)
     ab = model.collinearity_expr(u, w) / model.length_scale ** 2
     f = ca.dot(p[:m], g ** 2) + ca.dot(p[m:], ab ** 2)          # (3.22), (3.23)
-    return _problem(model, "bifurcation", z, p, f, [], index, {"active": slice(0, m), "collinear": slice(m, m + nl)},
-                    {"active": np.zeros(m), "collinear": np.zeros(nl)}, {"family": True})
+    pindex = {"active": slice(0, m), "collinear": slice(m, m + nl)}
+    p, pindex, pdefault = _with_w(p, pindex, {"active": np.zeros(m), "collinear": np.zeros(nl)}, wpar)
+    return _problem(model, "bifurcation", z, p, f, [], index, pindex, pdefault,
+                    {"family": True, "names": names, "fixed_w": bool(wpar.numel())})
 
 
 def bifurcation_weights(model, active, collinear: str | None = None) -> dict:
@@ -275,15 +309,17 @@ def bifurcation_weights(model, active, collinear: str | None = None) -> dict:
 
 
 @lru_cache(maxsize=None)
-def nearest_problem(model) -> Problem:
+def nearest_problem(model, fixed_w: bool = False) -> Problem:
     """The feasible configuration nearest a target point: minimize ``|u - u_t|^2``
     subject to every model constraint (used to find feasible configurations
-    when searching for workspace components).  Parameter ``ut`` (2)."""
+    when searching for workspace components).  Parameter ``ut`` (2); with
+    ``fixed_w`` also ``w`` (:func:`_vars`)."""
     L = model.length_scale
-    z, u, w, index = _vars(model)
+    z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 2)
-    f = ca.sumsqr((u - p) / L)
-    return _problem(model, "nearest", z, p, f, [_model_part(model, u, w)], index, {"ut": slice(0, 2)}, {})
+    f = ca.sumsqr((u - p[0:2]) / L)
+    p, pindex, pdefault = _with_w(p, {"ut": slice(0, 2)}, {}, wpar)
+    return _problem(model, "nearest", z, p, f, [_model_part(model, u, w, fixed_w)], index, pindex, pdefault)
 
 
 @lru_cache(maxsize=None)

@@ -1,0 +1,438 @@
+"""Exact membership of working points in a workspace class, with an optional slack.
+
+For a fixed working point P every constraint of the model family changes
+sign in phi only at the roots of one equation
+
+    a cos(phi) + b sin(phi) + c = 0,
+
+* leg length (3.3)/(3.5), (4.15): ``|d_i(phi)|^2 = l^2`` with the leg vector
+  ``d_i(phi) = P - b_i + R(phi) p_i``;
+* passive joint angle at the platform (3.11)/(3.12), (3.15): ``xi_i = e``
+  only where ``d_i`` is parallel to ``R(phi) R(e) e_y`` (the platform normal
+  N_U (3.9) turned by e), i.e. ``cross(R(phi) R(e) e_y, d_i) = 0``;
+* passive joint angle at the base (3.13)/(3.14), (3.16): likewise with the
+  fixed base normal G_U = e_y (3.10): ``cross(R(e) e_y, d_i) = 0``;
+* orientation limits (2.3): the ends of the phi window.
+
+Between two consecutive roots no constraint changes sign, so testing every
+root and every midpoint between consecutive roots decides whether some phi
+(or every phi) of the window is feasible.  Roots of the "wrong" branch
+(antiparallel instead of parallel) are harmless extra candidates.
+
+A joint limit is an arc ``[lo, hi]`` of the circle of angles (a side the
+model leaves open is the branch cut at -pi or pi, where (3.12)/(3.14) turn the
+angle from pi to -pi), tested as ``(angle - lo) mod 2 pi <= hi - lo``; that
+test is continuous across the cut, so its only sign changes are the arc's ends.
+
+The slack
+---------
+``slack = r > 0`` widens every constraint so that a point fails the widened
+test only if *no* point within distance r of it is a member: leg limits by
+r (``|grad_u |d_i|| = 1``), a joint-angle arc by ``asin(r / l_i^min)`` (a
+member has ``|d_i| >= l_i^min``, and moving its working point by r turns
+``d_i`` by at most that), dropped where ``r >= l_i^min``.  ``slack = -r``
+narrows them so that a point passes only if *every* point within r of it is a
+member: leg limits by r, arcs by ``asin(r / (l_i^min + r))``.  Orientation
+limits do not depend on the working point and are never changed.  These are
+the certificates of the classification (:mod:`casws.tracing.classify`): a
+cell of half-diagonal r is wholly outside when its centre fails the widened
+test, wholly inside when it passes the narrowed one.  The same holds for
+every class, the quantifier over phi ("some" or "every" orientation of the
+window, or the one orientation of the constant class) being applied to the
+widened or narrowed constraints at the same phi.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+__all__ = ["TOL", "Membership", "class_window", "length_scale"]
+
+#: Tolerance on the margins at candidate phi: lengths relative to :func:`length_scale`,
+#: angles in radians.  Only roots sit on a margin's zero; midpoints are strictly inside.
+TOL = 1e-9
+
+_TWO_PI = 2.0 * math.pi
+_CHUNK = 4096          # points per vectorized block (memory ~ chunk x candidates)
+
+
+def length_scale(model) -> float:
+    """The scale of :data:`TOL` for lengths: max of 1 and the largest joint coordinate."""
+    pts = list(model.base.values()) + list(model.platform.values())
+    return max(1.0, max(abs(c) for pt in pts for c in pt))
+
+
+def class_window(model, workspace="maximal", phi=None, phi_range=None):
+    """The quantifier and phi window of a workspace class.
+
+    Returns
+    -------
+    (quantifier, window)
+        quantifier ``"some"``, ``"every"``, ``"fixed"`` or ``"none"`` (empty
+        for certain: a constant orientation or a range outside the
+        orientation limits (2.3)); window ``(lo, hi)`` in radians, hi - lo
+        >= 2 pi for the whole circle, or ``(PHI, PHI)`` for ``"fixed"``.
+    """
+    lim = model.orientation
+    full = (-math.pi, math.pi)
+    if not model.has_w or workspace == "maximal":
+        return "some", (tuple(lim) if lim is not None else full)
+    if workspace == "constant":
+        if lim is not None and not lim[0] <= phi <= lim[1]:
+            return "none", (phi, phi)
+        return "fixed", (float(phi), float(phi))
+    if workspace == "inclusive":
+        lo, hi = phi_range
+        if lim is not None:
+            lo, hi = max(lo, lim[0]), min(hi, lim[1])
+        return ("some", (lo, hi)) if lo <= hi else ("none", (lo, hi))
+    if workspace == "total":
+        lo, hi = phi_range
+        if lim is not None and not (lim[0] <= lo and hi <= lim[1]):
+            return "none", (lo, hi)
+        return "every", (float(lo), float(hi))
+    if workspace == "dextrous":
+        if lim is not None and lim[1] - lim[0] < _TWO_PI:
+            return "none", full
+        return "every", (-math.pi, math.pi)
+    raise ValueError(f"unknown workspace class {workspace!r}")
+
+
+@dataclass(frozen=True)
+class _Limits:
+    """The constraints of one slack: leg limits, joint-angle arcs."""
+
+    lo: np.ndarray          # (k,) leg minima (<= 0: no minimum)
+    hi: np.ndarray          # (k,) leg maxima
+    arc_leg: np.ndarray     # (a,) leg index of each arc
+    arc_xi: np.ndarray      # (a,) True at the platform (xi), False at the base (zeta)
+    arc_lo: np.ndarray      # (a,) arc start (radians, may be < -pi)
+    arc_w: np.ndarray       # (a,) arc width in (0, 2 pi)
+    empty: bool             # some narrowed interval is empty: no point passes
+
+
+class Membership:
+    """Exact membership in one workspace class of a model.
+
+    Parameters
+    ----------
+    model : Manipulator
+    workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
+    phi : float, optional
+        PHI of the constant class (radians).
+    phi_range : (float, float), optional
+        [MIN, MAX] of the inclusive and total classes (radians).
+    tol : float
+        Slack on the margins for rounding, see :data:`TOL`.
+    """
+
+    def __init__(self, model, workspace="maximal", phi=None, phi_range=None, tol=TOL):
+        self.model = model
+        self.workspace = workspace
+        self.quantifier, self.window = class_window(model, workspace, phi, phi_range)
+        self.tol = float(tol)
+        self.scale = length_scale(model)
+        legs = model.legs
+        self.bxy = np.array([leg.base_xy for leg in legs], float)
+        self.pxy = np.array([leg.platform_xy for leg in legs], float)
+        self.pn = np.hypot(self.pxy[:, 0], self.pxy[:, 1])
+        self.lmin = np.array([leg.min for leg in legs], float)
+        self.lmax = np.array([leg.max for leg in legs], float)
+        arcs = []
+        for jl in model.joint_limits:
+            lo = -math.pi if jl.min is None else float(jl.min)
+            hi = math.pi if jl.max is None else float(jl.max)
+            arcs.append((jl.leg_index, jl.at == "platform", lo, hi))
+        self._arcs = arcs
+        lo_w, hi_w = self.window
+        self.periodic = hi_w - lo_w >= _TWO_PI - 1e-15
+        self._cache = {}
+
+    # ------------------------------------------------------------- limits
+    def limits(self, slack=0.0) -> _Limits:
+        """The leg limits and arcs widened (slack > 0) or narrowed (slack < 0); see the module docstring."""
+        key = float(slack)
+        if key in self._cache:
+            return self._cache[key]
+        r = abs(key)
+        tl = self.tol * self.scale
+        if key >= 0:
+            lo = self.lmin - r - tl
+            hi = self.lmax + r + tl
+            empty = False
+        else:
+            lo = self.lmin + r - tl
+            hi = self.lmax - r + tl
+            empty = bool(np.any(lo >= hi))
+        leg, xi, alo, aw = [], [], [], []
+        for i, at_xi, a, b in self._arcs:
+            if key > 0:
+                if r >= self.lmin[i]:
+                    continue                     # no bound on how far d_i turns: dropped
+                d = math.asin(r / self.lmin[i]) + self.tol
+            elif key < 0:
+                d = -math.asin(r / (self.lmin[i] + r)) + self.tol
+            else:
+                d = self.tol
+            a2, b2 = a - d, b + d
+            if b2 - a2 >= _TWO_PI:
+                continue                         # the whole circle: no constraint
+            if b2 < a2:
+                empty = True
+                continue
+            leg.append(i)
+            xi.append(at_xi)
+            alo.append(a2)
+            aw.append(b2 - a2)
+        out = _Limits(lo=lo, hi=hi, arc_leg=np.array(leg, int), arc_xi=np.array(xi, bool),
+                      arc_lo=np.array(alo, float), arc_w=np.array(aw, float), empty=empty)
+        if len(self._cache) < 64:
+            self._cache[key] = out
+        return out
+
+    # ---------------------------------------------------------- membership
+    def member(self, X, Y, slack=0.0) -> np.ndarray:
+        """Exact membership of the working points (X, Y), widened or narrowed by ``slack``.
+
+        Parameters
+        ----------
+        X, Y : array_like of the same shape
+        slack : float
+            A length; see the module docstring.
+
+        Returns
+        -------
+        ndarray of bool with the shape of X.
+        """
+        X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
+        shape = X.shape
+        x, y = X.ravel(), Y.ravel()
+        lim = self.limits(slack)
+        out = np.zeros(x.size, bool)
+        if self.quantifier == "none" or lim.empty or x.size == 0:
+            return out.reshape(shape)
+        # A necessary condition for any phi: l_i^min - |p_i| <= |P - b_i| <= l_i^max + |p_i|
+        # (triangle inequality on (4.15)); only the points that pass it are examined.
+        qn = np.hypot(x[:, None] - self.bxy[None, :, 0], y[:, None] - self.bxy[None, :, 1])
+        maybe = np.all((qn >= lim.lo - self.pn) & (qn <= lim.hi + self.pn), axis=1)
+        idx = np.flatnonzero(maybe)
+        for k in range(0, idx.size, _CHUNK):
+            sel = idx[k:k + _CHUNK]
+            out[sel] = self._decide(x[sel], y[sel], lim)
+        return out.reshape(shape)
+
+    def _decide(self, x, y, lim):
+        if self.quantifier == "fixed" or not self.model.has_w:
+            phi = np.full((len(x), 1), self.window[0] if self.model.has_w else 0.0)
+            return self.feasible(x[:, None], y[:, None], phi, lim)[:, 0]
+        cand = self.candidates(x, y, lim)
+        ok = self.feasible(x[:, None], y[:, None], cand, lim)
+        return ok.all(axis=1) if self.quantifier == "every" else ok.any(axis=1)
+
+    def candidates(self, x, y, lim) -> np.ndarray:
+        """One phi inside every interval between consecutive roots (and window ends), sorted,
+        shape (N, M): the midpoints.
+
+        The limits carry :data:`TOL`, so a feasible (or infeasible) interval of the
+        widened constraints has positive width and holds its midpoint; the roots
+        themselves need no test.
+        """
+        a, b, c = self._coefficients(x, y, lim)
+        r = np.hypot(a, b)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = -c / r
+        alpha = np.arctan2(b, a)
+        # a cos + b sin = r cos(phi - alpha); a tangency (|ratio| = 1 up to rounding) is a double root
+        ok = (r > 1e-300) & (np.abs(ratio) <= 1.0 + 1e-12)
+        beta = np.arccos(np.clip(ratio, -1.0, 1.0))
+        if self.periodic:
+            start, length = -math.pi, _TWO_PI
+        else:
+            start, length = self.window[0], self.window[1] - self.window[0]
+        n = len(x)
+        t = np.empty((n, 2 * a.shape[1] + 2))
+        k = a.shape[1]
+        t[:, :k] = np.mod(alpha + beta - start, _TWO_PI)
+        t[:, k:2 * k] = np.mod(alpha - beta - start, _TWO_PI)
+        okk = np.concatenate([ok, ok], axis=1)
+        tt = t[:, :2 * k]
+        tt[~okk | (tt > length)] = length        # outside the window, or no root: onto the end
+        t[:, 2 * k] = 0.0
+        t[:, 2 * k + 1] = length
+        t.sort(axis=1)
+        return 0.5 * (t[:, 1:] + t[:, :-1]) + start
+
+    def _coefficients(self, x, y, lim):
+        """(a, b, c) of every boundary equation, each (N, K)."""
+        qx = x[:, None] - self.bxy[None, :, 0]           # q_i = P - b_i
+        qy = y[:, None] - self.bxy[None, :, 1]
+        px, py = self.pxy[None, :, 0], self.pxy[None, :, 1]
+        # Leg lengths (3.3)/(4.15): |q + R p|^2 - l^2 = 2 (q.p) cos + 2 (qy px - qx py) sin + |q|^2 + |p|^2 - l^2
+        a_len = 2.0 * (qx * px + qy * py)
+        b_len = 2.0 * (qy * px - qx * py)
+        c0 = qx ** 2 + qy ** 2 + px ** 2 + py ** 2
+        has_lo = lim.lo > 0
+        A = [a_len, a_len[:, has_lo]]
+        B = [b_len, b_len[:, has_lo]]
+        C = [c0 - lim.hi[None, :] ** 2, c0[:, has_lo] - lim.lo[None, has_lo] ** 2]
+        if len(lim.arc_leg):
+            ends = np.concatenate([lim.arc_lo, lim.arc_lo + lim.arc_w])
+            legs = np.concatenate([lim.arc_leg, lim.arc_leg])
+            xi = np.concatenate([lim.arc_xi, lim.arc_xi])
+            nx, ny = -np.sin(ends), np.cos(ends)           # n = R(e) e_y
+            qxi, qyi = qx[:, legs], qy[:, legs]
+            pxi, pyi = self.pxy[legs, 0], self.pxy[legs, 1]
+            cross_np = nx * pyi - ny * pxi
+            # xi (3.11)-(3.12): cross(R n, q + R p) = cos (qy nx - qx ny) - sin (qy ny + qx nx) + cross(n, p)
+            # zeta (3.13)-(3.14): cross(n, q + R p) = cross(n, q) + cos (nx py - ny px) + sin (nx px + ny py)
+            A.append(np.where(xi, qyi * nx - qxi * ny, cross_np))
+            B.append(np.where(xi, -(qyi * ny + qxi * nx), nx * pxi + ny * pyi))
+            C.append(np.where(xi, cross_np, nx * qyi - ny * qxi))
+        return np.hstack(A), np.hstack(B), np.hstack(C)
+
+    def feasible(self, X, Y, PHI, lim) -> np.ndarray:
+        """Every constraint of ``lim`` at the poses (X, Y, PHI), broadcast together: a bool array.
+
+        Leg lengths (3.5) first, then the joint angles only where the lengths pass.
+        """
+        c, s = np.cos(PHI), np.sin(PHI)
+        ok = None
+        lo2 = np.where(lim.lo > 0, lim.lo, 0.0) ** 2
+        hi2 = lim.hi ** 2
+        for i in range(len(self.bxy)):
+            (px, py), (bx, by) = self.pxy[i], self.bxy[i]
+            dx = X + c * px - s * py - bx                  # leg vector (3.8), (4.15)
+            dy = Y + s * px + c * py - by
+            sq = dx * dx + dy * dy
+            t = (sq <= hi2[i]) & (sq >= lo2[i])
+            ok = t if ok is None else ok & t
+        if len(lim.arc_leg) == 0:
+            return ok
+        sub = np.nonzero(ok)
+        shape = ok.shape
+        Xs = np.broadcast_to(X, shape)[sub][:, None]
+        Ys = np.broadcast_to(Y, shape)[sub][:, None]
+        cs = np.broadcast_to(c, shape)[sub][:, None]
+        ss = np.broadcast_to(s, shape)[sub][:, None]
+        legs = lim.arc_leg
+        px, py = self.pxy[legs, 0][None, :], self.pxy[legs, 1][None, :]
+        dx = Xs + cs * px - ss * py - self.bxy[legs, 0][None, :]
+        dy = Ys + ss * px + cs * py - self.bxy[legs, 1][None, :]
+        xi = lim.arc_xi[None, :]
+        # xi: the angle from N_U = R(phi) e_y (3.9), (3.11)-(3.12); zeta: from G_U = e_y (3.10), (3.13)-(3.14)
+        num = np.where(xi, -ss * dy - cs * dx, -dx)
+        den = np.where(xi, -ss * dx + cs * dy, dy)
+        ang = np.arctan2(num, den)
+        good = np.all(np.mod(ang - lim.arc_lo[None, :], _TWO_PI) <= lim.arc_w[None, :], axis=1)
+        ok = ok.copy()
+        ok[sub] = good
+        return ok
+
+    # ------------------------------------------------------------ margins
+    @cached_property
+    def _margin_scale(self):
+        return np.array([self.scale if u == "length" else 1.0 for u in self.model.constraint_units])
+
+    def min_margin(self, X, Y, PHI) -> np.ndarray:
+        """Smallest margin over the model's constraints at (X, Y, PHI) (broadcast), lengths
+        divided by :func:`length_scale` (so that both units are comparable)."""
+        ms = self.margins(X, Y, PHI)
+        return np.min(np.stack([m / s for m, s in zip(ms, self._margin_scale)]), axis=0)
+
+    def margins(self, X, Y, PHI) -> list:
+        """Signed margins of every constraint, in the order of ``model.constraint_names``,
+        each in its own unit (>= 0 when satisfied); the model's own limits, no slack."""
+        X, Y, PHI = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float), np.asarray(PHI, float))
+        model = self.model
+        if not model.has_w:
+            PHI = np.zeros_like(X)
+        c, s = np.cos(PHI), np.sin(PHI)
+        out, dx, dy = [], [], []
+        for i, leg in enumerate(model.legs):
+            (px, py), (bx, by) = self.pxy[i], self.bxy[i]
+            x = X + c * px - s * py - bx                   # (4.15)/(3.2), (3.8)
+            y = Y + s * px + c * py - by
+            dx.append(x)
+            dy.append(y)
+            length = np.hypot(x, y)                        # (3.6)
+            out += [length - leg.min, leg.max - length]    # (3.5)
+        for jl in model.joint_limits:
+            x, y = dx[jl.leg_index], dy[jl.leg_index]
+            if jl.at == "platform":
+                ang = np.arctan2(-s * y - c * x, -s * x + c * y)     # xi (3.11)-(3.12)
+            else:
+                ang = np.arctan2(-x, y)                              # zeta (3.13)-(3.14)
+            if jl.min is not None:
+                out.append(ang - jl.min)                   # (3.15)/(3.16)
+            if jl.max is not None:
+                out.append(jl.max - ang)
+        if model.orientation is not None and model.has_w:
+            out += [PHI - model.orientation[0], model.orientation[1] - PHI]    # (2.3)
+        return out
+
+    # ------------------------------------------------------- orientations
+    def best_phi(self, X, Y) -> np.ndarray:
+        """Per working point, the phi of the class that a trace records there, NaN for a non-member.
+
+        ``some``: the feasible candidate with the largest smallest margin; ``every``: the
+        candidate with the smallest one (the limiting orientation); ``fixed``: PHI.
+        Without an orientation coordinate: 0.0 for members.
+        """
+        x = np.atleast_1d(np.asarray(X, float)).ravel()
+        y = np.atleast_1d(np.asarray(Y, float)).ravel()
+        lim = self.limits(0.0)
+        out = np.full(x.size, np.nan)
+        if self.quantifier == "none":
+            return out
+        if self.quantifier == "fixed" or not self.model.has_w:
+            ok = self._decide(x, y, lim)
+            out[ok] = self.window[0] if self.model.has_w else 0.0
+            return out
+        for k in range(0, x.size, _CHUNK):
+            xs, ys = x[k:k + _CHUNK], y[k:k + _CHUNK]
+            cand = self.candidates(xs, ys, lim)
+            ok = self.feasible(xs[:, None], ys[:, None], cand, lim)
+            low = self.min_margin(xs[:, None], ys[:, None], cand)
+            if self.quantifier == "every":
+                pick = np.argmin(low, axis=1)
+                good = ok.all(axis=1)
+            else:
+                pick = np.argmax(np.where(ok, low, -np.inf), axis=1)
+                good = ok.any(axis=1)
+            out[k:k + _CHUNK] = np.where(good, cand[np.arange(len(cand)), pick], np.nan)
+        return out
+
+    def worst_phi(self, X, Y, iterations=40) -> tuple:
+        """The orientation of the window with the smallest min margin, refined by golden
+        section around the worst candidate, and that margin (lengths / :func:`length_scale`).
+
+        Between two candidates every margin is smooth, so the worst phi of the window is a
+        local minimum of the min margin next to the worst candidate, or a candidate itself.
+        """
+        x = np.atleast_1d(np.asarray(X, float)).ravel()
+        y = np.atleast_1d(np.asarray(Y, float)).ravel()
+        lim = self.limits(0.0)
+        cand = self.candidates(x, y, lim)
+        low = self.min_margin(x[:, None], y[:, None], cand)
+        k = np.argmin(low, axis=1)
+        n = np.arange(len(x))
+        a = cand[n, np.maximum(k - 1, 0)]
+        b = cand[n, np.minimum(k + 1, cand.shape[1] - 1)]
+        g = 0.5 * (math.sqrt(5.0) - 1.0)
+        x1, x2 = b - g * (b - a), a + g * (b - a)
+        f1, f2 = self.min_margin(x, y, x1), self.min_margin(x, y, x2)
+        for _ in range(iterations):
+            left = f1 < f2
+            b = np.where(left, x2, b)
+            a = np.where(left, a, x1)
+            x1, x2 = np.where(left, b - g * (b - a), x2), np.where(left, x1, a + g * (b - a))
+            fn = self.min_margin(x, y, np.where(left, x1, x2))
+            f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+        best = np.where(f1 <= f2, x1, x2)
+        fb = np.minimum(f1, f2)
+        use = fb < low[n, k]
+        return np.where(use, best, cand[n, k]), np.where(use, fb, low[n, k])

@@ -1,0 +1,139 @@
+"""The checks a trace must pass before it is called complete.
+
+* Every crossing of the classification lies near a traced loop (the driver's
+  stopping rule, :mod:`.tracer`).
+* The lattice: every leaf centre of the classification whose membership is
+  known lies inside the traced region exactly when it is a member, unless it
+  is within the tolerance of a traced loop (:func:`lattice_mismatches`).  With
+  the crossings, this is what makes a missed component, a missed void, a
+  skipped slit, a cut-off tip or a loop traced twice visible, down to the
+  resolution.
+* The traced boundary lies in the band: a point sampled on a segment that lies
+  in a certified cell, farther than the tolerance from its border, is off the
+  boundary (:func:`segments_off_band`).
+* Every loop is a simple polygon and no two loops cross (:func:`crossings`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.path import Path as MPath
+
+from .classify import BAND
+
+__all__ = ["winding_of", "lattice_mismatches", "segments_off_band", "crossings"]
+
+
+def winding_of(loops, pts) -> np.ndarray:
+    """Winding number of the traced loops about each point: outer loops count +1, voids -1
+    (their orientation), so members are 1 and the rest 0."""
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    w = np.zeros(len(pts), dtype=int)
+    for lp in loops:
+        xy = lp.xy
+        if len(xy) < 3:
+            continue
+        inside = MPath(xy).contains_points(pts)
+        w += np.where(inside, 1 if lp.kind == "outer" else -1, 0)
+    return w
+
+
+def lattice_mismatches(cls, membership, loops, tol) -> np.ndarray:
+    """The leaf centres whose membership the traced region contradicts where the contradiction
+    is resolved: a member outside the traced region whose disc of radius ``tol`` is in the
+    workspace, or a non-member inside it whose disc of radius ``tol`` is outside (the slack
+    tests of :class:`~casws.membership.Membership`).  A part of the workspace or of its
+    outside narrower than the resolution (a cusp, a neck, a contact) contradicts nothing.
+
+    Returns
+    -------
+    (n, 2) ndarray
+    """
+    c = cls.centres()
+    w = winding_of(loops, c)
+    bad = np.flatnonzero((w == 1) != cls.member)
+    if len(bad) == 0:
+        return np.zeros((0, 2))
+    p = c[bad]
+    mem = cls.member[bad]
+    sure = np.zeros(len(bad), bool)
+    if mem.any():
+        sure[mem] = membership.member(p[mem, 0], p[mem, 1], slack=-tol)
+    if (~mem).any():
+        sure[~mem] = ~membership.member(p[~mem, 0], p[~mem, 1], slack=tol)
+    return p[sure]
+
+
+def segments_off_band(cls, loop, tol):
+    """Indices of the loop's segments that leave the band: a point sampled on them (every half
+    cell) lies in a certified cell farther than ``tol`` inside it."""
+    xy = loop.xy
+    n = len(xy)
+    if n < 2:
+        return []
+    a = xy
+    b = np.roll(xy, -1, axis=0) if loop.closed else np.vstack([xy[1:], xy[-1:]])
+    ln = np.hypot(*(b - a).T)
+    k = np.maximum(1, np.ceil(ln / (0.5 * cls.h)).astype(int))
+    seg = np.repeat(np.arange(n), k)
+    t = np.concatenate([(np.arange(m) + 0.5) / m for m in k])
+    p = a[seg] + t[:, None] * (b - a)[seg]
+    leaf = cls.locate(p)
+    ok = leaf >= 0
+    cert = np.zeros(len(p), bool)
+    cert[ok] = cls.status[leaf[ok]] != BAND
+    if not cert.any():
+        return []
+    # how deep inside its certified cell each such sample lies
+    li = leaf[cert]
+    s = cls.sides(li)
+    c = cls.centres(li)
+    depth = 0.5 * s - np.max(np.abs(p[cert] - c), axis=1)
+    bad = seg[cert][depth > tol]
+    return sorted(set(bad.tolist()))
+
+
+def crossings(loops):
+    """Pairs of crossing segments: ``(i, a, j, b)`` for segment a of loop i and segment b of
+    loop j (i == j: the loop crosses itself; neighbouring segments are not pairs)."""
+    segs = []
+    for i, lp in enumerate(loops):
+        xy = lp.xy
+        if len(xy) < 3:
+            continue
+        e = np.roll(xy, -1, axis=0) if lp.closed else np.vstack([xy[1:], xy[-1:]])
+        for a in range(len(xy)):
+            segs.append((i, a, len(xy), xy[a], e[a]))
+    if not segs:
+        return []
+    P = np.array([s[3] for s in segs])
+    Q = np.array([s[4] for s in segs])
+    lo, hi = np.minimum(P, Q), np.maximum(P, Q)
+    out = []
+    order = np.argsort(lo[:, 0])
+    # sweep in x: only segments whose x ranges overlap are compared
+    for k, ia in enumerate(order):
+        cand = order[k + 1:]
+        cand = cand[lo[cand, 0] <= hi[ia, 0]]
+        if len(cand) == 0:
+            continue
+        cand = cand[(lo[cand, 1] <= hi[ia, 1]) & (hi[cand, 1] >= lo[ia, 1])]
+        hit = cand[_proper_cross_many(P[ia], Q[ia], P[cand], Q[cand])]
+        for ib in hit:
+            (i, a, n, _, _), (j, b, m, _, _) = segs[ia], segs[ib]
+            if i == j and (abs(a - b) <= 1 or abs(a - b) == n - 1):
+                continue
+            out.append((i, a, j, b) if (i, a) <= (j, b) else (j, b, i, a))
+    return out
+
+
+def _proper_cross_many(p1, p2, q1, q2) -> np.ndarray:
+    """Whether segment p1p2 crosses each segment q1[k]q2[k] at interior points of both."""
+    d1, d2 = p2 - p1, q2 - q1
+    den = d1[0] * d2[:, 1] - d1[1] * d2[:, 0]
+    r = q1 - p1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (r[:, 0] * d2[:, 1] - r[:, 1] * d2[:, 0]) / den
+        s = (r[:, 0] * d1[1] - r[:, 1] * d1[0]) / den
+    eps = 1e-9
+    return (np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)

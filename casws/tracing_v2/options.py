@@ -1,0 +1,83 @@
+"""Options of a trace, and the exceptions a trace raises."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS"]
+
+METHODS = ("chord", "ray")
+
+
+class TraceError(RuntimeError):
+    """A trace could not start (for example: bad options)."""
+
+
+class StopTrace(Exception):
+    """Raised inside a trace when its time limit passes or it is cancelled; the driver
+    catches it and returns the partial result."""
+
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason          # "time_limit" or "interrupted"
+
+
+@dataclass
+class TraceOptions:
+    """Options of a trace (lengths in the model's units).
+
+    Attributes
+    ----------
+    chord_length : float or None
+        Chord l of problem (b), and the spacing of the modified ray method's
+        steps; default one twentieth of the mean actuator range (4.2.4).
+    ray_step : float
+        Ray increment in degrees (2.2.8): the angle between a step's ray and the
+        inward normal is limited to this many increments (see :mod:`.ray`).
+    resolution : float
+        The classification's finest cell as a fraction of the diameter of the
+        box it finds the workspace in (:mod:`.classify`).  Every component and
+        void that contains a disc of 6 cells (:data:`GUARANTEE_CELLS`) is traced.
+    k_max : int
+        Most steps per loop (K_max of 4.2.9).
+    refine_halvings : int
+        Most halvings of the chord in a local re-trace.
+    max_loops : int
+        Most loops traced (components and voids together).
+    radiating_point : (float, float) or None
+        Unused by the classification-driven tracer; kept so that old option
+        sets still load (a warning is not needed: it never changed the result's set).
+    check_eps : float
+        Outward offset of a point's boundary test, as a fraction of l.
+    redundancy : bool
+        Use the modified objectives (5.8)/(5.9) where the boundary is redundant.
+    budget : int
+        Most membership evaluations of the classification.
+    time_limit : float or None
+        Seconds of wall time; past it the trace stops and returns what it has.
+    cancel : object or None
+        Anything with ``is_set()``; once set, the trace stops likewise.
+    progress : bool
+        Progress on stderr.
+    solver_options : dict
+        Keyword arguments of the solver backend.
+    record : list or None
+        If a list, every sub-problem is appended to it as
+        ``(kind, problem, x0, p, SolveResult)`` (for cross-checking).
+    """
+
+    chord_length: float | None = None
+    ray_step: float = 5.0
+    resolution: float = 1.5e-3
+    k_max: int = 4000
+    refine_halvings: int = 5
+    max_loops: int = 40
+    radiating_point: tuple | None = None
+    check_eps: float = 0.1
+    redundancy: bool = True
+    budget: int = 400_000
+    time_limit: float | None = None
+    cancel: object | None = None
+    progress: bool = False
+    solver_options: dict = field(default_factory=dict)
+    record: list | None = None

@@ -1,0 +1,121 @@
+"""The loop that walks a boundary, shared by the chord and the modified ray method.
+
+A follower supplies one step (from a boundary point to the next); the walk
+starts, steps, and closes by the termination rule (4.11), or stops at a point
+ahead (a local re-trace).  Variants override the step only, as rockit's
+sampling methods override the hooks of one driver.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from .state import TracePoint
+
+__all__ = ["Follower", "WalkResult", "walk"]
+
+
+class Follower(ABC):
+    """How the next boundary point is found (chord: problem (b); ray: problem (i))."""
+
+    name = "follower"
+
+    def start(self, ctx, first: TracePoint):
+        """The follower's own state at the start of a walk (default: none)."""
+        return None
+
+    @abstractmethod
+    def step(self, ctx, cur: TracePoint, state):
+        """The next boundary point after ``cur`` with the workspace on the left, and the new
+        state; ``(None, state)`` when no point is found."""
+
+
+@dataclass
+class WalkResult:
+    """The points walked (the start first), whether the loop closed (or reached its end
+    point), and why not."""
+
+    points: list
+    closed: bool
+    reason: str = ""
+
+
+def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, known=None) -> WalkResult:
+    """Walk the boundary from ``start``.
+
+    Without ``end`` the walk runs until the loop closes by (4.11) (:func:`_closes`) or
+    until ``max_steps`` (K_max of 4.2.9).  With ``end`` (a point on the boundary ahead)
+    it stops at the first point within l of it.  ``known(u) -> bool`` says whether a
+    point lies on a loop already traced: three such points in a row stop the walk
+    (``reason`` "known"), so that a seed on a traced loop costs three steps, not a loop.
+    """
+    pts = [start]
+    state = follower.start(ctx, start)
+    l = ctx.chord
+    on_known = 0
+    for _ in range(max_steps):
+        cur = pts[-1]
+        new, state = follower.step(ctx, cur, state)
+        if new is None:
+            return WalkResult(pts, False, f"no boundary point found after ({cur.u[0]:.6g}, {cur.u[1]:.6g})")
+        if known is not None:
+            on_known = on_known + 1 if known(new.u) else 0
+            if on_known >= 3:
+                return WalkResult(pts + [new], False, "known")
+        if end is not None:
+            if float(np.hypot(*(new.u - end))) <= l:
+                # not past the end point, nor so near it that the last segment is a sliver
+                if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
+                    pts.append(new)
+                return WalkResult(pts, True)
+        elif len(pts) >= 3:
+            k = _closes(pts, new, l, ctx.h)
+            if k is not None:
+                return WalkResult(pts[k:], True)     # the closing segment runs from cur to pts[k]
+        pts.append(new)
+    return WalkResult(pts, False, f"did not close within {max_steps} steps")
+
+
+#: How many of its first segments a walk may close on (a start deep in a cusp is cut off).
+CLOSE_SEGMENTS = 4
+
+
+def _closes(pts, new, l, h):
+    """Termination (4.11), exactly: the index k of the first point of the walk at which it
+    closes, or None.  The walk closes when its last step, from the last point to the new one,
+    comes within the resolution (or a quarter of the step) of one of its first segments, or
+    crosses it; the loop then starts at that segment's first point (a start deep in a cusp
+    tip, which a chord cuts off, is dropped).  A walk that passes its start on the other side
+    of a neck is a neck's width away from it and goes on."""
+    cur = pts[-1].u
+    d = new.u - cur
+    step = float(np.hypot(*d))
+    if step <= 0.0 or float(np.hypot(*(pts[0].u - cur))) > 2.0 * max(l, step):
+        return None
+    tol = max(2.0 * h, 0.25 * step)
+    for k in range(min(CLOSE_SEGMENTS, len(pts) - 3)):
+        a, b = pts[k].u, pts[k + 1].u
+        if _cross(cur, new.u, a, b) or min(_seg_dist(a, cur, new.u), _seg_dist(new.u, a, b),
+                                           _seg_dist(cur, a, b)) <= tol:
+            return k
+    return None
+
+
+def _seg_dist(p, a, b) -> float:
+    d = b - a
+    t = min(1.0, max(0.0, float(np.dot(p - a, d)) / max(float(np.dot(d, d)), 1e-300)))
+    return float(np.hypot(*(p - a - t * d)))
+
+
+def _cross(a, b, c, d) -> bool:
+    r, s = b - a, d - c
+    den = r[0] * s[1] - r[1] * s[0]
+    if abs(den) < 1e-300:
+        return False
+    w = c - a
+    t = (w[0] * s[1] - w[1] * s[0]) / den
+    v = (w[0] * r[1] - w[1] * r[0]) / den
+    return 0.0 < t <= 1.0 and 0.0 <= v <= 1.0
