@@ -225,7 +225,8 @@ def _angle(ax, ay, bx, by):
 def margins(model, X, Y, PHI):
     """Signed margins of every constraint, in the order of ``model.constraint_names``.
 
-    Plain numpy, >= 0 when satisfied, each in its own unit (length or radian).
+    Plain numpy, >= 0 when satisfied, each in its own unit (length or radian):
+    :meth:`casws.membership.Membership.margins`.
 
     Parameters
     ----------
@@ -236,34 +237,8 @@ def margins(model, X, Y, PHI):
     -------
     list of ndarray, one per constraint name.
     """
-    X, Y, PHI = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float), np.asarray(PHI, float))
-    if not model.has_w:
-        PHI = np.zeros_like(X)
-    c, s = np.cos(PHI), np.sin(PHI)
-    out, dx, dy = [], [], []
-    for leg in model.legs:
-        px, py = leg.platform_xy
-        bx, by = leg.base_xy
-        # Platform joint P + R(phi) p (4.15)/(3.2), leg vector d = joint - base (3.8).
-        x = X + c * px - s * py - bx
-        y = Y + s * px + c * py - by
-        dx.append(x)
-        dy.append(y)
-        length = np.hypot(x, y)                  # (3.6)
-        out += [length - leg.min, leg.max - length]      # (3.5)
-    for jl in model.joint_limits:
-        x, y = dx[jl.leg_index], dy[jl.leg_index]
-        if jl.at == "platform":
-            ang = _angle(-s, c, x, y)           # xi: from N_U (3.9), (3.11)-(3.12)
-        else:
-            ang = _angle(0.0, 1.0, x, y)        # zeta: from G_U (3.10), (3.13)-(3.14)
-        if jl.min is not None:
-            out.append(ang - jl.min)            # (3.15)/(3.16)
-        if jl.max is not None:
-            out.append(jl.max - ang)
-    if model.orientation is not None and model.has_w:
-        out += [PHI - model.orientation[0], model.orientation[1] - PHI]      # (2.3)
-    return out
+    from .membership import Membership
+    return Membership(model).margins(X, Y, PHI)
 
 
 def feasible_at(model, X, Y, PHI, tol=TOL):

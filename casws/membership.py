@@ -131,6 +131,8 @@ class Membership:
     """
 
     def __init__(self, model, workspace="maximal", phi=None, phi_range=None, tol=TOL):
+        if getattr(model, "normal_angles", None) is not None:
+            raise ValueError("exact membership is for models of a file, not derived fixed-orientation models")
         self.model = model
         self.workspace = workspace
         self.quantifier, self.window = class_window(model, workspace, phi, phi_range)
@@ -362,14 +364,17 @@ class Membership:
             out += [length - leg.min, leg.max - length]    # (3.5)
         for jl in model.joint_limits:
             x, y = dx[jl.leg_index], dy[jl.leg_index]
+            lo = -math.pi if jl.min is None else jl.min
+            hi = math.pi if jl.max is None else jl.max
+            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            # The angle from the middle of the arc (Manipulator.margin_expr): (3.11)-(3.14) minus
+            # the middle inside the arc, continuous across the cut at +-pi.
             if jl.at == "platform":
                 ang = np.arctan2(-s * y - c * x, -s * x + c * y)     # xi (3.11)-(3.12)
             else:
                 ang = np.arctan2(-x, y)                              # zeta (3.13)-(3.14)
-            if jl.min is not None:
-                out.append(ang - jl.min)                   # (3.15)/(3.16)
-            if jl.max is not None:
-                out.append(jl.max - ang)
+            ang = np.mod(ang - mid + math.pi, _TWO_PI) - math.pi
+            out += [ang + half, half - ang]                         # (3.15)/(3.16)
         if model.orientation is not None and model.has_w:
             out += [PHI - model.orientation[0], model.orientation[1] - PHI]    # (2.3)
         return out

@@ -437,10 +437,9 @@ class Manipulator:
         for leg in self.legs:
             out += [(f"{leg.name}.min", "length"), (f"{leg.name}.max", "length")]
         for jl in self.joint_limits:
-            if jl.min is not None:
-                out.append((f"{jl.angle}.min", "angle"))
-            if jl.max is not None:
-                out.append((f"{jl.angle}.max", "angle"))
+            # both ends of the arc, the open side of a one-sided limit too (the end of (-pi, pi]):
+            # see margin_expr
+            out += [(f"{jl.angle}.min", "angle"), (f"{jl.angle}.max", "angle")]
         if self.orientation:
             out += [("phi.min", "angle"), ("phi.max", "angle")]
         return out
@@ -494,6 +493,13 @@ class Manipulator:
         """Kinematic constraints Phi(u, v, w) = 0, (3.4)/(4.17)/(5.4): v_i^2 - |d_i|^2."""
         return ca.vertcat(*[v[i] ** 2 - ca.sumsqr(d) for i, d in enumerate(self.leg_vectors_expr(u, w))])
 
+    def _normals(self, w):
+        """Per leg, the platform normal N_U (3.9) that its xi is measured from: R(phi) G_U, or at the
+        fixed orientation ``normal_angles[i]`` of a derived model."""
+        if self.normal_angles is None:
+            return [self._rot(w) @ ca.DM([0.0, 1.0])] * len(self.legs)     # N_U = (-sin phi, cos phi)
+        return [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]
+
     def angle_expr(self, u, w, theta=None):
         """Passive joint angles (xi_1..xi_n, zeta_1..zeta_n), (3.11)-(3.14).
 
@@ -502,12 +508,8 @@ class Manipulator:
         orientation coordinate xi is measured from G_U as well, or from the
         normal at the fixed orientation ``normal_angles[i]`` of leg i.
         """
-        R = self._rot(w)
         g_u = ca.DM([0.0, 1.0])           # G_U                          (3.10)
-        if self.normal_angles is None:
-            n_us = [R @ g_u] * len(self.legs)           # N_U = (-sin phi, cos phi)   (3.9)
-        else:
-            n_us = [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]    # (3.9) at phi = a
+        n_us = self._normals(w)
         legs = self.leg_vectors_expr(u, w, theta)
         xi = [_signed_angle(n_u, d) for n_u, d in zip(n_us, legs)]      # (3.11), (3.12): scale-free in |d|
         zeta = [_signed_angle(g_u, d) for d in legs]    # (3.13), (3.14)
@@ -526,13 +528,21 @@ class Manipulator:
         for i in range(len(self.legs)):           # (3.5)
             out += [v[i] - geo.leg_min[i], geo.leg_max[i] - v[i]]
         if self.joint_limits:
-            xi, zeta = self.angle_expr(u, w, theta)
+            normals = self._normals(w)
+            legs = self.leg_vectors_expr(u, w, theta)
             for jl, (lo, hi) in zip(self.joint_limits, geo.limits):    # (3.15), (3.16)
-                ang = xi[jl.leg_index] if jl.at == "platform" else zeta[jl.leg_index]
-                if jl.min is not None:
-                    out.append(ang - lo)
-                if jl.max is not None:
-                    out.append(hi - ang)
+                lo = -math.pi if lo is None else lo
+                hi = math.pi if hi is None else hi
+                # The angle measured from the middle of the arc [lo, hi]: equal to the angle of
+                # (3.11)-(3.14) minus the middle inside the arc, and continuous across the branch
+                # cut at +-pi, whose jump moves to the far side of the arc, where both margins are
+                # negative.  So a one-sided limit's open end (the cut) is a smooth constraint.
+                mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+                n = normals[jl.leg_index] if jl.at == "platform" else ca.DM([0.0, 1.0])
+                cm, sm = (ca.cos(mid), ca.sin(mid)) if isinstance(mid, ca.SX) else (math.cos(mid), math.sin(mid))
+                n_mid = ca.vertcat(cm * n[0] - sm * n[1], sm * n[0] + cm * n[1])      # n turned by mid
+                ang = _signed_angle(n_mid, legs[jl.leg_index])
+                out += [ang + half, half - ang]
         if self.orientation:                      # (2.3)
             out += [w[0] - geo.orientation[0], geo.orientation[1] - w[0]]
         return ca.vertcat(*out)

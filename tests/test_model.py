@@ -518,13 +518,21 @@ def test_angles_range_half_open(haug):
 
 
 def test_one_sided_joint_limit(model_writer):
-    """A limit with only max keeps the other end of (-pi, pi]: no zeta3.min constraint."""
+    """A limit with only max has the end of (-pi, pi] as its other side: zeta3.min is the margin
+    to the branch cut at -pi, and both margins are continuous across the cut."""
     m = load_model(model_writer.good())
-    assert "zeta3.max" in m.constraint_names and "zeta3.min" not in m.constraint_names
+    assert "zeta3.max" in m.constraint_names and "zeta3.min" in m.constraint_names
     assert m.constraint_names[-2:] == ("phi.min", "phi.max")
     margins = m.margins_at(0.0, 1.0, 0.2)
     zeta3 = haug_angles_by_hand(0.0, 1.0, 0.2)[1][2]
     assert margins["zeta3.max"] == pytest.approx(math.pi / 2 - zeta3, abs=1e-9)
+    assert margins["zeta3.min"] == pytest.approx(zeta3 + math.pi, abs=1e-9)
+    # leg 3 runs from E = (2, 0) to B; with phi = 0, B = P + (1, 0): zeta3 crosses the cut
+    # (S_3 pointing straight down) at P = (1, -1); the margins go through it without a jump
+    below = [m.margins_at(1.0 + dx, -1.0, 0.0) for dx in (-1e-6, 1e-6)]
+    for name in ("zeta3.min", "zeta3.max"):
+        assert below[0][name] == pytest.approx(below[1][name], abs=1e-5)
+    assert min(below[0]["zeta3.min"], below[0]["zeta3.max"]) == pytest.approx(0.0, abs=1e-5)
     assert margins["phi.min"] == pytest.approx(0.2 + math.pi / 2, abs=EXACT)
     assert margins["phi.max"] == pytest.approx(math.pi / 2 - 0.2, abs=EXACT)
 

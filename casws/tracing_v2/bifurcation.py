@@ -17,6 +17,7 @@ import numpy as np
 
 from ..problems import bifurcation_weights
 from .pi_points import between, pi_between
+from .placement import on_boundary
 from .scan import unit
 from .state import TracePoint
 
@@ -80,7 +81,7 @@ def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
         if not r.success or r.f > 1e-14:
             continue
         pt = ctx.point_of(bp, r, unit(a.s1 + b.s1), w_fixed=wm, kind="bifurcation")
-        if not ctx.membership.member(pt.u[0:1], pt.u[1:2], slack=1e-7 * ctx.L)[0]:
+        if not on_boundary(ctx, pt.u):
             continue
         if not between(ctx, pt.u, a.u, b.u, prev, nxt):
             continue

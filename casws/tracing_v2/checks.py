@@ -120,7 +120,7 @@ def crossings(loops):
         cand = cand[(lo[cand, 1] <= hi[ia, 1]) & (hi[cand, 1] >= lo[ia, 1])]
         hit = cand[_proper_cross_many(P[ia], Q[ia], P[cand], Q[cand])]
         for ib in hit:
-            (i, a, n, _, _), (j, b, m, _, _) = segs[ia], segs[ib]
+            (i, a, n, _, _), (j, b, _, _, _) = segs[ia], segs[ib]
             if i == j and (abs(a - b) <= 1 or abs(a - b) == n - 1):
                 continue
             out.append((i, a, j, b) if (i, a) <= (j, b) else (j, b, i, a))

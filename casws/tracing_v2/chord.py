@@ -10,6 +10,12 @@ sample outside, so that its solution is the entry the scan bracketed.
 Scanning from the first sample outside (not from s1 itself) also steps over a
 pinch: where another part of the workspace touches the boundary at s1, the
 circle starts inside it.
+
+Redundancy (chapter 5).  Where the only active constraint is a length limit of
+a leg attached at the working point, phi is not unique along the boundary, and
+the thesis makes it so with the modified objectives (5.8)/(5.9).  Here the exact
+scan decides the next point in x-y, so a phi left free there steers nothing, and
+the plain objective is kept: with phi unlimited, (5.9) is unbounded below.
 """
 
 from __future__ import annotations
@@ -23,21 +29,12 @@ from .scan import angle_ccw, first_switch, rot, unit
 from .state import TracePoint
 from .walk import Follower
 
-__all__ = ["ChordFollower", "circle_samples", "redundant"]
+__all__ = ["ChordFollower", "circle_samples"]
 
 
 def circle_samples(ctx, radius) -> int:
     """Samples of the first scan of a circle: spaced at most about the resolution, 48 to 256."""
     return int(min(256, max(48, math.ceil(2 * math.pi * radius / max(ctx.h, 1e-300)))))
-
-
-def redundant(ctx, active) -> bool:
-    """Only a length limit of a leg attached at the working point is active: phi is not
-    unique there (chapter 5), and (5.8)/(5.9) make it so."""
-    if not (ctx.options.redundancy and ctx.has_w and not ctx.spec.fixed and len(active) == 1):
-        return False
-    leg = active[0].split(".")[0]
-    return any(lg.name == leg and math.hypot(*lg.platform_xy) <= 1e-12 * max(1.0, ctx.L) for lg in ctx.model.legs)
 
 
 class ChordFollower(Follower):
@@ -62,7 +59,6 @@ class ChordFollower(Follower):
         u_in = path(np.array([tb]))[0]
         s1p = rot(cur.s1, ta)
         prob = ctx.problems.chord
-        ps = 1.0 if redundant(ctx, cur.active) else 0.0
 
         def s1_new(u):
             return rot(unit(u - cur.u), -math.pi / 2)       # (4.10): perpendicular to s2, outwards
@@ -73,7 +69,8 @@ class ChordFollower(Follower):
             slack = (tb - ta) + 1e-7 * ctx.L / l                 # the bracket, and the solver's tolerance
             return -slack <= om <= (tb - ta) + slack
 
-        pt = place(ctx, prob, "chord", u_in, {"ub": cur.u, "s1": s1p, "l": l, "phi_sign": ps}, s1_new, in_bracket)
+        u_out = path(np.array([ta]))[0]
+        pt = place(ctx, prob, "chord", u_in, u_out, {"ub": cur.u, "s1": s1p, "l": l}, s1_new, in_bracket, cur.w)
         if pt is None:
             pt = bisect_point(ctx, path, ta, tb, s1_new)
         return pt, state

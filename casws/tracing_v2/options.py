@@ -49,8 +49,6 @@ class TraceOptions:
         sets still load (a warning is not needed: it never changed the result's set).
     check_eps : float
         Outward offset of a point's boundary test, as a fraction of l.
-    redundancy : bool
-        Use the modified objectives (5.8)/(5.9) where the boundary is redundant.
     budget : int
         Most membership evaluations of the classification.
     time_limit : float or None
@@ -74,7 +72,6 @@ class TraceOptions:
     max_loops: int = 40
     radiating_point: tuple | None = None
     check_eps: float = 0.1
-    redundancy: bool = True
     budget: int = 400_000
     time_limit: float | None = None
     cancel: object | None = None

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from ..problems import pi_point_problem
+from .placement import on_boundary
 from .scan import unit
 from .state import TracePoint
 
@@ -65,7 +66,7 @@ def pi_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
     if sol is None:
         return None
     u, w1, _ = sol
-    if not between(ctx, u, a.u, b.u, prev, nxt):
+    if not between(ctx, u, a.u, b.u, prev, nxt) or not on_boundary(ctx, u):
         return None
     return TracePoint(u=u, w=w1, active=tuple(sorted(set(a.active) | set(b.active))), s1=unit(a.s1 + b.s1),
                       kind="pi")

@@ -6,37 +6,54 @@ import numpy as np
 
 from .state import TracePoint
 
-__all__ = ["place", "bisect_point"]
+__all__ = ["place", "bisect_point", "on_boundary"]
 
 
-def place(ctx, problem, kind, u_in, values, s1_new_fn, bracket_ok):
+def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev=None):
     """Solve ``problem`` from ``u_in``, the member end of an exact bracket, and check that its
-    solution is the bracketed point: in the bracket (``bracket_ok``) and a member within the
-    solver's feasibility tolerance.
+    solution is the bracketed point (``bracket_ok``: within the bracket, which the exact
+    membership found; the solver's success says it is feasible).
 
     Parameters
     ----------
+    u_out : ndarray
+        The other end of the bracket (not a member).
     values : dict
-        The problem's parameters (``w`` is added at a fixed orientation: the
-        orientation of the class at ``u_in``).
+        The problem's parameters; at a fixed orientation ``w`` is added: PHI of the
+        constant class, or for the total and dextrous classes the worst orientation at
+        ``u_out``, the one that leaves it out (at the worst orientation of ``u_in`` the
+        constant workspace may already contain ``u_out``, and its first point on the
+        circle lie before the bracket).
     s1_new_fn : callable u -> s1
         The outward reference vector of the new point.
+    w_prev : float, optional
+        The previous point's orientation: the first start, as the thesis starts each
+        problem from the previous solution (4.2.4); then, if that fails, the
+        orientation of the class at ``u_in``.  Ignored at a fixed orientation.
 
     Returns
     -------
     TracePoint or None
-        None when the solve failed or found another point (the failure is in the
+        None when the solves failed or found another point (the failures are in the
         runner's counts).
     """
-    w0 = float(ctx.phi_at(u_in[None])[0]) if ctx.has_w else None
-    r = ctx.runner.solve(problem, ctx.x_of(problem, u_in, w0), ctx.pack(problem, w0, **values), kind)
-    if not r.success:
-        return None
-    u = problem.decode_u(r.x)
-    if not (bracket_ok(u) and ctx.membership.member(u[0:1], u[1:2], slack=1e-7 * ctx.L)[0]):
-        ctx.runner.n_fail += 1           # converged elsewhere: a failure of this sub-problem
-        return None
-    return ctx.point_of(problem, r, s1_new_fn(u), w_fixed=w0, kind=kind)
+    starts = [w_prev] if (w_prev is not None and ctx.has_w and not ctx.spec.fixed) else []
+    starts.append(None)
+    for w0 in starts:
+        if w0 is None and ctx.has_w:
+            if ctx.spec.fixed and ctx.membership.quantifier == "every":
+                w0 = float(ctx.membership.worst_phi(u_out[0:1], u_out[1:2])[0][0])
+            else:
+                w0 = float(ctx.phi_at(u_in[None])[0])
+        r = ctx.runner.solve(problem, ctx.x_of(problem, u_in, w0), ctx.pack(problem, w0, **values), kind)
+        if not r.success:
+            continue
+        u = problem.decode_u(r.x)
+        if not bracket_ok(u):
+            ctx.runner.n_fail += 1           # converged elsewhere: a failure of this sub-problem
+            continue
+        return ctx.point_of(problem, r, s1_new_fn(u), w_fixed=w0, kind=kind)
+    return None
 
 
 def bisect_point(ctx, path, t_out, t_in, s1_new_fn, rounds=30) -> TracePoint:
@@ -53,3 +70,19 @@ def bisect_point(ctx, path, t_out, t_in, s1_new_fn, rounds=30) -> TracePoint:
     u = path(np.array([t_in]))[0]
     w = float(ctx.phi_at(u[None])[0]) if ctx.has_w else None
     return TracePoint(u=u, w=w, active=ctx.active_at(u, w), s1=s1_new_fn(u), kind="exact")
+
+
+#: Directions of the boundary test of :func:`on_boundary`.
+_RING = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], axis=1)
+
+
+def on_boundary(ctx, u, radius=None) -> bool:
+    """Whether u is a boundary point within ``radius`` (default 1e-7 L): a member within the
+    solver's tolerance, with a non-member on the circle of that radius about it (a least
+    squares can put a corner where its equations hold inside the workspace)."""
+    r = 1e-7 * ctx.L if radius is None else radius
+    mem = ctx.membership
+    if not mem.member(u[0:1], u[1:2], slack=1e-7 * ctx.L)[0]:
+        return False
+    ring = u[None, :] + r * _RING
+    return not bool(mem.member(ring[:, 0], ring[:, 1]).all())

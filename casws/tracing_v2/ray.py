@@ -1,26 +1,25 @@
-"""The modified ray method's step: problem (i) on rays from a radiating point (2.2.3, 2.2.8).
+"""The modified ray method's step: problem (i) on a ray from the radiating point of a section (2.2.5, 2.2.8).
 
-Rays leave the current radiating point at increments delta (the option
-``ray_step``) about it, each solved by problem (i) from the exact exit of the
-ray (:func:`.scan.first_switch`: the first point where the ray leaves the
-workspace).  Seen from a radiating point on its left, the boundary runs
-counter-clockwise, outer loops and voids alike, so the next ray is always
-the last one turned by +delta.  The radiating point is kept while its rays
-continue the boundary; a jump (step (iv) of 2.2.8: a step longer than twice
-the chord l) or a failed ray is a missed section, remapped (step (v)) from a
-new radiating point on the inward normal of the last point, as (2.15) puts it
-on the normal of a missed section: at the distance l / delta that spaces the
-rays about l apart on the boundary, or nearer where the workspace is thinner.
+The thesis sweeps rays from one radiating point and remaps every section it
+misses from a new radiating point (2.15): half the section's length along its
+normal from its middle (2.14).  Here every section is one remap.  The next
+boundary point q after p is first found by the exact scan of the circle of
+radius l about p (as the chord step, :mod:`.chord`, so that no section is
+missed and a pinch is stepped over); the section pq then gets its radiating
+point by (2.14)-(2.15), on the workspace's side, and problem (i) on the ray
+from it through q places q exactly (2.2.3), started at the exact exit of that
+ray (:func:`.scan.first_switch`).  Where the radiating point would lie outside
+the workspace, or would not see q (the ray leaves the workspace before q), it
+is moved towards the section's middle, by halves.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from .chord import redundant
+from .chord import circle_samples
 from .placement import bisect_point, place
 from .scan import first_switch, rot, unit
 from .state import TracePoint
@@ -29,67 +28,47 @@ from .walk import Follower
 __all__ = ["RayFollower"]
 
 
-@dataclass(frozen=True)
-class RayState:
-    """The radiating point the rays come from, and the last spacing (for the jump rule)."""
-
-    u0: np.ndarray
-    spacing: float
-
-
 class RayFollower(Follower):
-    """Problem (i) on the next ray from the radiating point."""
+    """Problem (i) on the ray from the radiating point (2.15) of the section to the next point."""
 
     name = "ray"
 
-    def start(self, ctx, first: TracePoint):
-        return self._radiating(ctx, first, ctx.chord)
-
-    def _radiating(self, ctx, pt: TracePoint, spacing):
-        """A radiating point on the inward normal of ``pt``, from which the segment to ``pt`` lies
-        in the workspace: at l / delta (rays about l apart on the boundary), or at half the
-        workspace's depth there when that is less; None when the normal leaves at once."""
-        delta = math.radians(ctx.options.ray_step)
-        mem = ctx.membership
-        inward = -unit(pt.s1)
-        start = pt.u + 1e-6 * ctx.chord * inward
-        reach = ctx.chord / delta
-
-        def path(t):
-            return start[None, :] + np.asarray(t, float)[:, None] * inward[None, :]
-
-        n = int(min(256, max(16, math.ceil(reach / max(ctx.h, 1e-300)))))
-        br = first_switch(lambda p: mem.member(p[:, 0], p[:, 1]), path, 0.0, reach, n, False, refine=(8,))
-        depth = reach if br is None else br[0]
-        d = min(reach, 0.5 * depth)
-        if d <= 1e-3 * ctx.chord:
-            return None
-        return RayState(path(np.array([d]))[0], spacing)
-
     def step(self, ctx, cur: TracePoint, state):
-        delta = math.radians(ctx.options.ray_step)
-        # the next ray; then a quarter of the increment (a jump seen from the same point);
-        # then a new radiating point (a section the first one does not see), as step (v) of 2.2.8
-        for fresh, frac in ((False, 1.0), (False, 0.25), (True, 1.0), (True, 0.25)):
-            if fresh or state is None:
-                state = self._radiating(ctx, cur, state.spacing if state else ctx.chord)
-                if state is None:
-                    return None, None
-            pt = self._ray(ctx, cur, state.u0, frac * delta)
-            if pt is None:
-                continue
-            step = float(np.hypot(*(pt.u - cur.u)))
-            expected = float(np.hypot(*(cur.u - state.u0))) * frac * delta
-            if step <= 2.0 * max(state.spacing, expected, 0.25 * ctx.chord):      # the jump rule (iv)
-                return pt, RayState(state.u0, max(step, 1e-3 * ctx.chord))
-        return None, state
-
-    def _ray(self, ctx, cur: TracePoint, u0, delta):
-        a = cur.u - u0
-        th = math.atan2(a[1], a[0]) + delta
-        s = np.array([math.cos(th), math.sin(th)])
+        l = ctx.chord
         mem = ctx.membership
-        reach = 4.0 * max(float(np.hypot(*a)), ctx.chord)
+
+        def member(p):
+            return mem.member(p[:, 0], p[:, 1])
+
+        def arc(th):
+            return cur.u + l * rot(cur.s1, th)
+
+        br = first_switch(member, arc, 0.0, 2 * math.pi, circle_samples(ctx, l), True)
+        if br is None:
+            return None, state
+        q = arc(np.array([br[1]]))[0]                      # the next point, to a bracket's width
+        mid = 0.5 * (cur.u + q)                            # (2.14)
+        d = float(np.hypot(*(q - cur.u)))
+        inward = rot(unit(q - cur.u), 0.5 * math.pi)        # the workspace lies on the left of pq
+        for frac in 0.5 ** np.arange(1, 9):
+            u0 = mid + frac * d * inward                   # (2.15) for frac = 1/2
+            pt = self._ray(ctx, cur, u0, q, d)
+            if pt is not None:
+                return pt, state
+        # No radiating point off the section sees q (a tip thinner than the section): the ray
+        # from the scan's last member across its bracket, which crosses the boundary at q.
+        u_in, u_out = q, arc(np.array([br[0]]))[0]
+        pt = self._ray(ctx, cur, u_in - (u_out - u_in), q, d, through=u_out)
+        return pt, state
+
+    def _ray(self, ctx, cur: TracePoint, u0, q, d, through=None):
+        """Problem (i) from u0 along u0 -> q (or u0 -> ``through``), if u0 is a member that sees q
+        (the ray's first exit is within a tenth of the section of q); else None."""
+        mem = ctx.membership
+        if not mem.member(u0[0:1], u0[1:2])[0]:
+            return None
+        s = unit((q if through is None else through) - u0)
+        reach = float(np.hypot(*(q - u0))) + 0.5 * d
 
         def path(t):
             return u0[None, :] + np.asarray(t, float)[:, None] * s[None, :]
@@ -97,14 +76,14 @@ class RayFollower(Follower):
         def member(p):
             return mem.member(p[:, 0], p[:, 1])
 
-        n = int(min(256, max(32, math.ceil(reach / max(ctx.h, 1e-300)))))
+        n = int(min(256, max(16, math.ceil(reach / max(0.5 * ctx.h, 1e-300)))))
         br = first_switch(member, path, 0.0, reach, n, False)
         if br is None:
             return None
         t_in, t_out = br
         u_in = path(np.array([t_in]))[0]
-        prob = ctx.problems.ray
-        ps = 1.0 if redundant(ctx, cur.active) else 0.0
+        if float(np.hypot(*(u_in - q))) > 0.1 * d:
+            return None                                    # the ray leaves the workspace before q
 
         def s1_new(u):
             return rot(unit(u - cur.u), -math.pi / 2)       # perpendicular to the new segment, outwards
@@ -114,7 +93,9 @@ class RayFollower(Follower):
             slack = (t_out - t_in) + 1e-7 * ctx.L            # the bracket, and the solver's tolerance
             return t_in - slack <= t <= t_out + slack
 
-        pt = place(ctx, prob, "ray", u_in, {"u0": u0, "s": s, "phi_sign": ps}, s1_new, on_ray)
+        prob = ctx.problems.ray
+        u_out = path(np.array([t_out]))[0]
+        pt = place(ctx, prob, "ray", u_in, u_out, {"u0": u0, "s": s}, s1_new, on_ray, cur.w)
         if pt is None:
             pt = bisect_point(ctx, path, t_out, t_in, s1_new)
         return pt

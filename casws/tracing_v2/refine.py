@@ -17,12 +17,12 @@ import numpy as np
 from .bifurcation import insert_bifurcations
 from .walk import walk
 
-__all__ = ["retrace"]
+__all__ = ["retrace", "runs"]
 
 
 def retrace(ctx, follower, pts, i0, i1, score):
     """Re-trace the stretch pts[i0] -> pts[i1] of a closed loop (indices modulo its length,
-    i0 < i1) with chords l/2, l/4, ... (``refine_halvings`` at most, not below twice the
+    i0 < i1) with chords l/2, l/4, ... (``refine_halvings`` at most, not below half the
     resolution).
 
     Parameters
@@ -52,7 +52,7 @@ def retrace(ctx, follower, pts, i0, i1, score):
     l = ctx.chord
     for _ in range(ctx.options.refine_halvings):
         l *= 0.5
-        if l < 2.0 * ctx.h:
+        if l < 0.5 * ctx.h:
             break
         lctx = replace(ctx, chord=l)
         mark = ctx.log.checkpoint()
@@ -70,3 +70,15 @@ def retrace(ctx, follower, pts, i0, i1, score):
     if best is None or best[0] >= old:
         return None
     return best[1]
+
+
+def runs(segs, n):
+    """Contiguous runs (i0, i1) of segment indices (i1 exclusive: the stretch pts[i0] -> pts[i1]),
+    gaps of one segment bridged."""
+    segs = sorted(set(int(x) % n for x in segs))
+    runs, start = [], segs[0]
+    for s0, s1 in zip(segs, segs[1:] + [None]):
+        if s1 is None or s1 > s0 + 2:
+            runs.append((start, s0 + 1))
+            start = s1
+    return runs

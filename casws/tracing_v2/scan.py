@@ -33,7 +33,7 @@ def angle_ccw(a, b) -> float:
     return t + 2 * math.pi if t < 0 else t
 
 
-def first_switch(member, path, t0, t1, n, want, refine=(16, 16), portions=(0.35, 1.0)):
+def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.0)):
     """The first parameter in (t0, t1] where ``member(path(t))`` becomes ``want``, after a sample
     that is not ``want``.
 

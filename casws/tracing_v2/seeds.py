@@ -45,7 +45,7 @@ def seed_point(ctx, inside, outside):
         slack = (t_out - t_in) + 1e-7 * ctx.L          # the bracket, and the solver's tolerance
         return t_in - slack <= t <= t_out + slack
 
-    pt = place(ctx, prob, "seed", u_in, {"u0": inside, "s": s}, lambda u: s, on_ray)
+    pt = place(ctx, prob, "seed", u_in, inside + t_out * s, {"u0": inside, "s": s}, lambda u: s, on_ray)
     if pt is None:
         pt = bisect_point(ctx, path, t_out, t_in, lambda u: s)
     return pt

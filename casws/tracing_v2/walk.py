@@ -56,6 +56,7 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
     state = follower.start(ctx, start)
     l = ctx.chord
     on_known = 0
+    away = 0.0                   # the farthest the walk has been from its start
     for _ in range(max_steps):
         cur = pts[-1]
         new, state = follower.step(ctx, cur, state)
@@ -71,11 +72,13 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
                 if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
                     pts.append(new)
                 return WalkResult(pts, True)
-        elif len(pts) >= 3:
+        elif len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h):
+            # (a walk must have left its start before it can close on it)
             k = _closes(pts, new, l, ctx.h)
             if k is not None:
                 return WalkResult(pts[k:], True)     # the closing segment runs from cur to pts[k]
         pts.append(new)
+        away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps")
 
 

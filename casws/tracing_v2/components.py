@@ -1,0 +1,46 @@
+"""Components and voids: which loop belongs to which component, and where components touch."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.path import Path as MPath
+
+from ..result import dist_to_polyline, shoelace
+
+__all__ = ["components"]
+
+
+def components(ctx, loops):
+    """Component numbers: each outer loop one, voids that of the smallest outer loop around
+    them; outer loops that touch (closer than the resolution) are one component, and the
+    contact points are returned."""
+    outer = [i for i, lp in enumerate(loops) if lp.kind == "outer"]
+    parent = {i: i for i in outer}
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    contacts = []
+    h = ctx.classification.h
+    for a_i, a in enumerate(outer):
+        for b in outer[a_i + 1:]:
+            xa, xb = loops[a].xy, loops[b].xy
+            d = dist_to_polyline(xa, xb, closed=True)
+            k = int(np.argmin(d))
+            if d[k] <= 2.0 * h:
+                parent[find(b)] = find(a)
+                contacts.append([float(xa[k][0]), float(xa[k][1])])
+    roots = sorted({find(i) for i in outer}, key=lambda r: -abs(shoelace(loops[r].xy)))
+    num = {r: c for c, r in enumerate(roots)}
+    for i, lp in enumerate(loops):
+        if lp.kind == "outer":
+            lp.component = num[find(i)]
+        else:
+            probe = lp.xy[0]
+            around = [j for j in outer if MPath(loops[j].xy).contains_point(probe)]
+            best = min(around, key=lambda j: abs(shoelace(loops[j].xy)), default=None)
+            lp.component = num[find(best)] if best is not None else -1
+    return contacts

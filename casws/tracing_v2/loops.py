@@ -1,0 +1,204 @@
+"""Loops from the classification's crossings: seed, walk, insert the corners, refine.
+
+Each loop is walked from a seed on a crossing that no traced loop explains
+(:mod:`.seeds`), its corners inserted (step (vi) of 4.2.9, :mod:`.bifurcation`),
+and the stretches next to crossings of its own that it leaves unexplained are
+re-traced with a shorter chord (:mod:`.refine`).  A walk that runs onto a loop
+already traced stops after three points (its seed lay on that loop), so no
+loop is walked twice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..result import dist_to_polyline, segment_distances, shoelace
+from .bifurcation import insert_bifurcations
+from .checks import winding_of
+from .refine import retrace, runs
+from .seeds import crossing_groups, seed_point
+from .state import TraceLoop
+from .walk import walk
+
+__all__ = ["Crossings", "trace_loops", "unexplained_verdict"]
+
+
+class Crossings:
+    """The classification's crossings and which of them the traced loops explain."""
+
+    def __init__(self, cls):
+        ins, outs = cls.crossings()
+        self.ins, self.outs = ins, outs
+        self.mid = 0.5 * (ins + outs)
+        self.h = cls.h
+        self.groups = crossing_groups(self.mid, cls.h)
+        self.failed = np.zeros(len(self.mid), bool)      # seeds that gave nothing: not tried again
+
+    def near(self, xy, closed=True, sel=None):
+        """Mask of the crossings (or of those in ``sel``) within 1.5 h of the polyline."""
+        mid = self.mid if sel is None else self.mid[sel]
+        if len(xy) < 2 or len(mid) == 0:
+            return np.zeros(len(mid), bool)
+        return dist_to_polyline(mid, xy, closed=closed) <= 1.5 * self.h
+
+    def unexplained(self, loops):
+        """Mask of the crossings that no traced loop explains: near none (within 1.5 h), and
+        not separated by the traced boundary (its member end inside the traced region, the
+        other end outside)."""
+        ok = self.failed.copy()
+        closed = [lp for lp in loops if lp.closed and len(lp.points) >= 3]
+        if closed:
+            left = np.flatnonzero(~ok)
+            ok[left] = (winding_of(closed, self.ins[left]) == 1) & (winding_of(closed, self.outs[left]) == 0)
+        for lp in loops:
+            left = np.flatnonzero(~ok)
+            if len(left) == 0:
+                break
+            ok[left] |= self.near(lp.xy, lp.closed, left)
+        return ~ok
+
+
+
+def trace_loops(ctx, follower):
+    """Seed and walk loops until every crossing of the classification lies near a traced loop.
+
+    Each loop is walked from a seed on one crossing, its corners inserted, and the
+    stretches next to crossings of its own that it leaves unexplained re-traced with a
+    shorter chord; crossings left far from every loop seed the next loop.
+    """
+    cls = ctx.classification
+    cr = Crossings(cls)
+    loops = []
+    mark = ctx.log.checkpoint()
+    for _ in range(ctx.options.max_loops):
+        un = cr.unexplained(loops)
+        if not un.any():
+            break
+        k = int(np.flatnonzero(un)[0])
+        loop = _trace_one(ctx, follower, cr, k, loops)
+        if loop is None:
+            cr.failed[k] = True
+            continue
+        loops.append(loop)
+        ctx.progress(f"loop {len(loops)} ({loop.kind}): {len(loop.points)} points, l = {loop.chord:.4g}, "
+                     f"{int(cr.unexplained(loops).sum())} crossings left")
+    # a seed that gave no loop is missing only if its crossing is still unexplained at the end
+    # (the driver decides, after the repairs: :func:`unexplained_verdict`)
+    cr.failed[:] = False
+    ctx.log.rollback(mark)
+    return loops, cr
+
+
+def unexplained_verdict(ctx, cr, loops):
+    """What the crossings no traced loop explains mean, as (missing, limitations) messages.
+
+    Far from every loop (more than two chords) they are a loop not traced: missing.  Near a
+    loop they are a part of the boundary it does not follow; the lattice check decides
+    whether that part is resolved (a contradiction wider than the resolution makes the
+    result incomplete on its own), so here it is a feature narrower than the resolution: a
+    limitation of the result.
+    """
+    un = np.flatnonzero(cr.unexplained(loops))
+    if len(un) == 0:
+        return [], []
+    d = np.full(len(un), np.inf)
+    reach = np.zeros(len(un))
+    for lp in loops:
+        if len(lp.xy) >= 2:
+            dl = dist_to_polyline(cr.mid[un], lp.xy, closed=lp.closed)
+            closer = dl < d
+            d[closer], reach[closer] = dl[closer], 2.0 * lp.chord
+    far = un[d > reach]
+    near = un[d <= reach]
+    missing, notes = [], []
+    if len(far):
+        p = cr.mid[far[0]]
+        missing.append(f"{len(far)} boundary crossings of the classification lie on no traced loop, the first near "
+                       f"({p[0]:.6g}, {p[1]:.6g})")
+    if len(near):
+        p = cr.mid[near[0]]
+        notes.append(f"{len(near)} boundary crossings of the classification lie by a traced loop on a part of the "
+                     f"boundary narrower than the resolution, which it does not follow (the first near "
+                     f"({p[0]:.6g}, {p[1]:.6g}))")
+    return missing, notes
+
+
+
+def _trace_one(ctx, follower, cr, k, loops):
+    """The loop through crossing k, or None (no loop, or one already traced)."""
+    g = cr.groups == cr.groups[k]
+    ext = np.ptp(cr.mid[g], axis=0) if g.sum() > 1 else np.zeros(2)
+    size = float(np.hypot(*ext)) + cr.h
+    l = min(ctx.chord, max(size / 8.0, cr.h))          # a loop smaller than the chord: a shorter one
+    steps = min(ctx.options.k_max, int(4 * g.sum() * cr.h / l) + 50)
+    lctx = replace(ctx, chord=l)
+    seed = seed_point(lctx, cr.ins[k], cr.outs[k])
+
+    def known(u):
+        return any(len(lp.xy) >= 2 and dist_to_polyline(u[None], lp.xy, closed=lp.closed)[0] <= 1.5 * cr.h
+                   for lp in loops)
+
+    res = walk(lctx, follower, seed, steps, known=known if loops else None)
+    if res.reason == "known":
+        return None                                     # a loop already traced
+    if len(res.points) < 3:
+        ctx.log.add(f"no loop could be traced from the boundary near ({cr.mid[k][0]:.6g}, {cr.mid[k][1]:.6g}): "
+                    f"{res.reason}")
+        return None
+    pts = insert_bifurcations(lctx, res.points, closed=res.closed) if len(res.points) >= 3 else res.points
+    loop = TraceLoop(points=pts, closed=res.closed, chord=l)
+    if _duplicate(loop, loops, cr.h):
+        return None
+    if not res.closed:
+        ctx.log.add(res.reason)
+        return loop
+    loop.points = _refine_loop(lctx, follower, cr, loop.points, loops)
+    loop.kind = "outer" if shoelace(loop.xy) > 0 else "void"
+    return loop
+
+
+
+def _duplicate(loop, loops, h):
+    """Most of the loop's points lie on a loop already traced."""
+    xy = loop.xy
+    for lp in loops:
+        if np.mean(dist_to_polyline(xy, lp.xy, closed=lp.closed) <= 1.5 * h) > 0.8:
+            return True
+    return False
+
+
+
+def _refine_loop(ctx, follower, cr, pts, loops, rounds=2):
+    """Re-trace the stretches of a closed loop next to the crossings it leaves unexplained."""
+    for _ in range(rounds):
+        xy = np.array([p.u for p in pts])
+        un = np.flatnonzero(cr.unexplained(loops + [TraceLoop(pts, True, ctx.chord)]))
+        if len(un) == 0 or len(xy) < 3:
+            return pts
+        # the crossings this loop is responsible for: within two of its chords, in a group of
+        # crossings (a boundary loop, at the resolution) that the loop meets
+        touched = np.unique(cr.groups[cr.near(xy, True)])
+        a, b = xy, np.roll(xy, -1, axis=0)
+        d = segment_distances(cr.mid[un], a, b)
+        j = d.argmin(axis=1)
+        own = (d[np.arange(len(un)), j] <= 2.0 * ctx.chord) & np.isin(cr.groups[un], touched)
+        if not own.any():
+            return pts
+        changed = False
+        for i0, i1 in reversed(runs(j[own], len(pts))):      # from the last: indices stay valid
+            sel = un[own & (j >= i0) & (j < i1)]
+
+            def left(cand, sel=sel):
+                return int((~cr.near(np.array([p.u for p in cand]), True, sel)).sum())
+
+            new = retrace(ctx, follower, pts, i0, i1, left)
+            if new is not None:
+                rotated = new[0] is not pts[0]
+                pts, changed = new, True
+                if rotated:                  # the other runs' indices moved: found again next round
+                    break
+        if not changed:
+            return pts
+    return pts
