@@ -12,14 +12,16 @@ import math
 
 import numpy as np
 
-__all__ = ["rotate", "unit", "line_params", "crosses", "shoelace", "winding", "segment_distances",
+__all__ = ["rotate", "unit", "angle_ccw", "line_params", "crosses", "segment_gap", "shoelace", "winding",
+           "segment_distances",
            "dist_to_polyline"]
 
 
 def rotate(v, ang):
-    """The 2-vector v rotated by ``ang`` radians counter-clockwise."""
-    c, s = math.cos(ang), math.sin(ang)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+    """The 2-vector v rotated by ``ang`` radians counter-clockwise; an array of angles gives
+    one row per angle."""
+    c, s = np.cos(ang), np.sin(ang)
+    return np.stack([c * v[0] - s * v[1], s * v[0] + c * v[1]], axis=-1)
 
 
 def unit(v):
@@ -53,6 +55,23 @@ def crosses(a, b, segs, eps=1e-9):
     c, e = segs[:, 0], segs[:, 1]
     den, t, s = line_params(a, np.asarray(b, float) - a, c, e - c)
     return bool(np.any((np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)))
+
+
+def angle_ccw(a, b) -> float:
+    """The angle from a to b in the right-hand sense, in [0, 2 pi) (as omega (4.9))."""
+    t = math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+    return t + 2 * math.pi if t < 0 else t
+
+
+def segment_gap(a, b, c, d) -> float:
+    """Distance between segments ab and cd (0 when they cross)."""
+    a, b, c, d = (np.asarray(v, float) for v in (a, b, c, d))
+    den, t, u = line_params(a, b - a, c, d - c)
+    if abs(float(den)) > 1e-300 and 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+        return 0.0
+    ends = segment_distances(np.array([a, b]), c[None], d[None])[:, 0].tolist()
+    ends += segment_distances(np.array([c, d]), a[None], b[None])[:, 0].tolist()
+    return float(min(ends))
 
 
 def shoelace(xy) -> float:

@@ -1,45 +1,16 @@
 """The discretization method (thesis section 1.3.1) with exact membership.
 
-An independent reference for the maximal workspace (2.7) of every model: a
-grid over the output plane, an exact membership test at every node, the
-boundary extracted by marching squares and every crossing refined by
-bisection on the same membership test.
+An independent reference for every workspace class of every model: a grid over
+the output plane, the exact membership test at every node, the boundary
+extracted by marching squares and every crossing refined by bisection on the
+same membership test.
 
-The membership test shares no code with the optimization path beyond the
-model loader: it is plain numpy on the model's geometry (``base``,
-``platform``, ``legs``, ``joint_limits``, ``orientation``).  It is exact
-(up to a tolerance of :data:`TOL` on the margins themselves), not sampled:
-for a fixed working point P every constraint of the model family changes
-sign in phi only at the roots of one equation
-
-    a cos(phi) + b sin(phi) + c = 0,
-
-* leg length (3.3)/(3.5), (4.15): ``|d_i(phi)|^2 = l^2`` with the leg vector
-  ``d_i(phi) = P - b_i + R(phi) p_i``;
-* passive joint angle at the platform (3.11)/(3.12), (3.15): ``xi_i = lim``
-  only where ``d_i`` is parallel to ``R(phi) R(lim) e_y`` (the platform normal
-  N_U (3.9) turned by ``lim``), i.e. ``cross(R(phi) n, d_i) = 0`` with
-  ``n = R(lim) e_y``; the atan2 branch cut, where xi jumps from pi to -pi,
-  is the same equation with ``lim = 0`` (``d_i`` antiparallel to N_U);
-* passive joint angle at the base (3.13)/(3.14), (3.16): likewise with the
-  fixed base normal G_U = e_y (3.10): ``cross(n, d_i) = 0``;
-* orientation limits (2.3): the roots ``phi = lo, hi``.
-
-Between two consecutive roots no margin changes sign, so testing every root
-and every midpoint between consecutive roots with the full constraint
-evaluation decides whether any phi is feasible.  Roots that belong to the
-"wrong" branch (antiparallel instead of parallel) are harmless extra
-candidates.
-
-The other workspace classes (thesis 1.3) follow from the same candidates,
-taken in the class's window of phi (:func:`class_membership`): constant =
-the full evaluation at PHI; inclusive = some candidate feasible in [MIN, MAX]
-intersected with the orientation limits (2.3); total = every candidate
-feasible in [MIN, MAX] (the roots, the midpoints of all sub-intervals and the
-ends: each sub-interval keeps the signs of its midpoint), which fails at the
-ends when the range leaves the limits; dextrous = total over the whole
-circle.  A model without an orientation coordinate has one configuration
-per working point: every class is its maximal workspace.
+The grid shares no code with the optimization path beyond the model loader and
+the exact membership test of :mod:`casws.membership` (plain numpy on the
+model's geometry: for a fixed working point every constraint changes sign in
+phi only at the roots of a cos(phi) + b sin(phi) + c = 0, so a phi between
+every two consecutive roots decides).  The traced boundary's points come from
+the NLPs; the grid's from bisections of this test.
 
 Functions
 ---------
@@ -61,165 +32,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .membership import TOL as _TOL
+from .membership import Membership, default_bbox, length_scale
 from .geometry import shoelace, winding
 
 __all__ = ["TOL", "GridResult", "membership", "class_membership", "phi_intervals", "feasible_at", "feasible_phi", "margins",
            "default_bbox", "grid_workspace", "shoelace", "lens_area", "annuli_area"]
 
-#: Tolerance on the margins at candidate phi: length margins are relative to
-#: the model's length scale (max of 1 and the largest coordinate), angles in
-#: radians.  Only roots sit on a margin's zero; midpoints are strictly inside.
-TOL = 1e-9
+#: Tolerance on the margins at candidate phi (:data:`casws.membership.TOL`).
+TOL = _TOL
 
 _TWO_PI = 2.0 * math.pi
-_CHUNK = 4096          # points per vectorized block (memory ~ chunk x candidates)
 
 
-# ---------------------------------------------------------------- geometry
-def _legs(model):
-    """Per leg arrays: base b (k,2), platform p (k,2), min (k,), max (k,)."""
-    b = np.array([leg.base_xy for leg in model.legs], float)
-    p = np.array([leg.platform_xy for leg in model.legs], float)
-    lo = np.array([leg.min for leg in model.legs], float)
-    hi = np.array([leg.max for leg in model.legs], float)
-    return b, p, lo, hi
-
-
-def _scale(model):
-    pts = list(model.base.values()) + list(model.platform.values())
-    return max(1.0, max(abs(c) for pt in pts for c in pt))
-
-
-def _e(angle):
-    """Unit vector R(angle) e_y = (-sin, cos): the normal (3.9)/(3.10) turned by angle."""
-    return np.array([-math.sin(angle), math.cos(angle)])
-
-
-def _angle_equations(model, tol=0.0):
-    """The joint-angle equations as (leg index, at, n) with n = R(lim) e_y.
-
-    One per limit side plus the branch cut (lim = 0 direction, whose
-    antiparallel root is where atan2 jumps from pi to -pi), deduplicated up to
-    sign of n (n and -n give the same roots).
-    """
-    eqs, seen = [], set()
-    for jl in model.joint_limits:
-        sides = [jl.min, jl.max, 0.0]
-        if tol > 0:
-            # with a tolerance the sign changes of margin + tol matter: shifted limits
-            sides += [jl.min - tol if jl.min is not None else None, jl.max + tol if jl.max is not None else None]
-        for lim in sides:
-            if lim is None:
-                continue
-            v = lim % math.pi                 # n and -n: the same line
-            if v > math.pi - 1e-12:
-                v = 0.0
-            key = (jl.leg_index, jl.at, round(v, 12))
-            if key in seen:
-                continue
-            seen.add(key)
-            eqs.append((jl.leg_index, jl.at, _e(lim)))
-    return eqs
-
-
-def _coefficients(model, X, Y, tol=0.0):
-    """Coefficients (a, b, c) of every a cos(phi) + b sin(phi) + c = 0, shape (N, K).
-
-    Parameters
-    ----------
-    X, Y : (N,) arrays of working points.
-    """
-    bxy, pxy, lo, hi = _legs(model)
-    qx = X[:, None] - bxy[None, :, 0]         # q_i = P - b_i, (N, k)
-    qy = Y[:, None] - bxy[None, :, 1]
-    px, py = pxy[None, :, 0], pxy[None, :, 1]
-    A, B, C = [], [], []
-    # Leg lengths (3.3)/(4.15): |q + R p|^2 - l^2
-    #   = 2 (q.p) cos + 2 (qy px - qx py) sin + |q|^2 + |p|^2 - l^2.
-    a_len = 2.0 * (qx * px + qy * py)
-    b_len = 2.0 * (qy * px - qx * py)
-    c0 = qx ** 2 + qy ** 2 + px ** 2 + py ** 2
-    tl = tol * _scale(model)
-    lims = (lo, hi) if tol <= 0 else (lo, hi, lo - tl, hi + tl)   # roots of margin + tol = 0 too
-    for lim in lims:
-        A.append(a_len)
-        B.append(b_len)
-        C.append(c0 - lim[None, :] ** 2)
-    for i, at, n in _angle_equations(model, tol):
-        nx, ny = n
-        qxi, qyi, pxi, pyi = qx[:, i], qy[:, i], pxy[i, 0], pxy[i, 1]
-        if at == "platform":
-            # xi (3.11)-(3.12): cross(R n, q + R p) = cross(R n, q) + cross(n, p),
-            # cross(R n, q) = cos (qy nx - qx ny) - sin (qy ny + qx nx).
-            A.append((qyi * nx - qxi * ny)[:, None])
-            B.append((-(qyi * ny + qxi * nx))[:, None])
-            C.append(np.full((len(X), 1), nx * pyi - ny * pxi))
-        else:
-            # zeta (3.13)-(3.14): cross(n, q + R p) = cross(n, q) + cross(n, R p),
-            # cross(n, R p) = cos (nx py - ny px) + sin (nx px + ny py).
-            A.append(np.full((len(X), 1), nx * pyi - ny * pxi))
-            B.append(np.full((len(X), 1), nx * pxi + ny * pyi))
-            C.append((nx * qyi - ny * qxi)[:, None])
-    return np.hstack(A), np.hstack(B), np.hstack(C)
-
-
-def _roots(a, b, c):
-    """Both roots in [-pi, pi) of a cos + b sin + c = 0, NaN where none, shape (N, 2K)."""
-    r = np.hypot(a, b)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = -c / r
-    alpha = np.arctan2(b, a)
-    # a cos + b sin = r cos(phi - alpha); a tangency (|ratio| = 1 up to rounding)
-    # is kept as a double root.
-    ok = (r > 1e-300) & (np.abs(ratio) <= 1.0 + 1e-12)
-    beta = np.arccos(np.clip(ratio, -1.0, 1.0))
-    out = np.concatenate([alpha + beta, alpha - beta], axis=1)
-    out = np.where(np.concatenate([ok, ok], axis=1), out, np.nan)
-    return np.mod(out + math.pi, _TWO_PI) - math.pi
-
-
-def _domain(model, window=None):
-    """(start, length, periodic) of the phi domain: the orientation limits (2.3), or
-    ``window`` = (lo, hi) when given (hi - lo >= 2 pi: the whole circle)."""
-    if window is not None:
-        lo, hi = window
-        if hi - lo >= _TWO_PI:
-            return -math.pi, _TWO_PI, True
-        return lo, hi - lo, False
-    if model.orientation is None:
-        return -math.pi, _TWO_PI, True
-    lo, hi = model.orientation
-    if hi - lo >= _TWO_PI:
-        return -math.pi, _TWO_PI, True
-    return lo, hi - lo, False
-
-
-def _candidates(model, X, Y, tol=0.0, window=None):
-    """Sorted roots and midpoints, shape (N, M): every phi that must be tested.
-
-    With ``tol > 0`` the roots of every margin + tol = 0 are included, so that
-    the test "all margins >= -tol" is exact too.  ``window``: see :func:`_domain`.
-    """
-    a, b, c = _coefficients(model, X, Y, tol)
-    roots = _roots(a, b, c)
-    start, length, _ = _domain(model, window)
-    # Map into [start, start + length]; roots outside the orientation range are dropped.
-    t = np.mod(roots - start, _TWO_PI)
-    t = np.where(t <= length, t, np.nan)
-    ends = np.broadcast_to(np.array([0.0, length]), (len(X), 2))
-    t = np.concatenate([t, ends], axis=1)
-    t = np.where(np.isnan(t), length, t)      # missing roots collapse onto the end
-    t.sort(axis=1)
-    mids = 0.5 * (t[:, 1:] + t[:, :-1])
-    cand = np.empty((len(X), 2 * t.shape[1] - 1))
-    cand[:, 0::2] = t
-    cand[:, 1::2] = mids
-    return cand + start                       # periodic: [-pi, pi] covers the circle
-
-
-def _angle(ax, ay, bx, by):
-    """Signed angle from a to b in (-pi, pi]: (3.11) with the sign rule (3.12)."""
-    return np.arctan2(ax * by - ay * bx, ax * bx + ay * by)
+def _exact(model, window=None, every=False, tol=TOL) -> Membership:
+    """The exact membership of :mod:`casws.membership` for some (or ``every``) phi of ``window``
+    (default: the orientation limits (2.3), the maximal workspace)."""
+    if window is None:
+        return Membership(model, tol=tol)
+    return Membership(model, "total" if every else "inclusive", phi_range=tuple(window), tol=tol)
 
 
 def margins(model, X, Y, PHI):
@@ -237,7 +68,6 @@ def margins(model, X, Y, PHI):
     -------
     list of ndarray, one per constraint name.
     """
-    from .membership import Membership
     return Membership(model).margins(X, Y, PHI)
 
 
@@ -256,63 +86,43 @@ def feasible_at(model, X, Y, PHI, tol=TOL):
     -------
     ndarray of bool, the broadcast shape.
     """
-    tl = tol * _scale(model)
-    ok = None
-    for m, unit in zip(margins(model, X, Y, PHI), model.constraint_units):
-        t = m >= -(tl if unit == "length" else tol)
-        ok = t if ok is None else ok & t
+    mem = Membership(model, tol=tol)
+    X, Y, PHI = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float), np.asarray(PHI, float))
+    ok = mem.feasible(X, Y, PHI if model.has_w else np.zeros_like(X), mem.limits(0.0))
+    if model.orientation is not None and model.has_w:      # (2.3)
+        ok = ok & (PHI >= model.orientation[0] - tol) & (PHI <= model.orientation[1] + tol)
     return ok
 
 
 def feasible_phi(model, X, Y, tol=TOL, window=None, worst=False):
     """One feasible phi per working point, NaN where there is none.
 
-    The feasible candidate (root or midpoint, see :func:`membership`) with
-    the largest smallest margin (margins in their own units); with ``worst``,
-    the candidate with the smallest one (the limiting orientation of the
-    total and dextrous classes), NaN where some candidate is infeasible.
-    0.0 for every member when the model has no orientation coordinate.
+    The feasible candidate (a midpoint between roots, see :mod:`casws.membership`) with the
+    largest smallest margin; with ``worst``, the candidate with the smallest one (the
+    limiting orientation of the total and dextrous classes), NaN where some candidate is
+    infeasible.  0.0 for every member when the model has no orientation coordinate.
 
     Parameters
     ----------
     model : Manipulator
     X, Y : (N,) array_like
     window : (lo, hi), optional
-        The phi window (:func:`_domain`); default the orientation limits.
+        The phi window; default the orientation limits.
     worst : bool
 
     Returns
     -------
     (N,) ndarray
     """
-    x = np.atleast_1d(np.asarray(X, float)).ravel()
-    y = np.atleast_1d(np.asarray(Y, float)).ravel()
-    if not model.has_w:
-        return np.where(feasible_at(model, x, y, 0.0, tol), 0.0, np.nan)
-    out = np.full(x.size, np.nan)
-    for k in range(0, x.size, _CHUNK):
-        xs, ys = x[k:k + _CHUNK, None], y[k:k + _CHUNK, None]
-        cand = _candidates(model, xs[:, 0], ys[:, 0], window=window)
-        ok = feasible_at(model, xs, ys, cand, tol)
-        low = np.min(np.stack(margins(model, xs, ys, cand)), axis=0)
-        if worst:
-            pick = np.argmin(low, axis=1)
-            good = ok.all(axis=1)
-        else:
-            pick = np.argmax(np.where(ok, low, -np.inf), axis=1)
-            good = ok.any(axis=1)
-        phi = cand[np.arange(len(cand)), pick]
-        out[k:k + _CHUNK] = np.where(good, phi, np.nan)
-    return out
+    return _exact(model, window, worst, tol).best_phi(X, Y)
 
 
 def membership(model, X, Y, tol=TOL, window=None, every=False):
     """Exact membership in the maximal workspace (2.7).
 
     Is there a phi (within the orientation range) with every constraint
-    satisfied at the working point (X, Y)?  Decided by testing every root of
-    the constraint equations in phi and every midpoint between consecutive
-    roots (module docstring).
+    satisfied at the working point (X, Y)?  Decided by testing a phi between every
+    two consecutive roots of the constraint equations in phi (:mod:`casws.membership`).
 
     Parameters
     ----------
@@ -321,8 +131,7 @@ def membership(model, X, Y, tol=TOL, window=None, every=False):
     tol : float
         Slack on the margins, see :data:`TOL`.
     window : (lo, hi), optional
-        Test the phi in this window instead of the orientation limits (2.3)
-        (which still apply through their margins).
+        Test the phi in this window (within the orientation limits (2.3)).
     every : bool
         Ask whether *every* phi of the window is feasible instead of some.
 
@@ -330,28 +139,7 @@ def membership(model, X, Y, tol=TOL, window=None, every=False):
     -------
     ndarray of bool with the shape of X.
     """
-    X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
-    shape = X.shape
-    x, y = X.ravel(), Y.ravel()
-    if not model.has_w:
-        return feasible_at(model, x, y, 0.0, tol).reshape(shape)
-    out = np.zeros(x.size, bool)
-    # A necessary condition, independent of phi: l_i^min - |p_i| <= |P - b_i| <= l_i^max + |p_i|
-    # (triangle inequality on (4.15)), for some phi and so for every phi; only the points
-    # that pass it are examined.
-    bxy, pxy, lo, hi = _legs(model)
-    pn = np.hypot(pxy[:, 0], pxy[:, 1])
-    qn = np.hypot(x[:, None] - bxy[None, :, 0], y[:, None] - bxy[None, :, 1])
-    tl = tol * _scale(model)
-    maybe = np.all((qn >= lo - pn - tl) & (qn <= hi + pn + tl), axis=1)
-    idx = np.nonzero(maybe)[0]
-    for k in range(0, idx.size, _CHUNK):
-        sel = idx[k:k + _CHUNK]
-        xs, ys = x[sel], y[sel]
-        cand = _candidates(model, xs, ys, tol if tol > TOL else 0.0, window)
-        ok = _feasible_candidates(model, xs, ys, cand, tol)
-        out[sel] = ok.all(axis=1) if every else ok.any(axis=1)
-    return out.reshape(shape)
+    return _exact(model, window, every, tol).member(X, Y)
 
 
 def class_membership(model, X, Y, workspace="maximal", phi=None, phi_range=None, tol=TOL):
@@ -372,61 +160,7 @@ def class_membership(model, X, Y, workspace="maximal", phi=None, phi_range=None,
     -------
     ndarray of bool with the shape of X.
     """
-    X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
-    if workspace == "maximal" or not model.has_w:
-        return membership(model, X, Y, tol)
-    if workspace == "constant":
-        return feasible_at(model, X, Y, float(phi), tol)
-    if workspace == "inclusive":
-        lo, hi = phi_range
-        if model.orientation is not None:
-            lo, hi = max(lo, model.orientation[0]), min(hi, model.orientation[1])
-        if lo > hi:
-            return np.zeros(X.shape, bool)
-        return membership(model, X, Y, tol, window=(lo, hi))
-    if workspace == "total":
-        return membership(model, X, Y, tol, window=tuple(phi_range), every=True)
-    if workspace == "dextrous":
-        return membership(model, X, Y, tol, window=(-math.pi, math.pi), every=True)
-    raise ValueError(f"unknown workspace class {workspace!r}")
-
-
-def _class_window(model, workspace, phi_range):
-    """(window, worst) of :func:`feasible_phi` for the phi recorded at a boundary point."""
-    if workspace == "inclusive":
-        lo, hi = phi_range
-        if model.orientation is not None:
-            lo, hi = max(lo, model.orientation[0]), min(hi, model.orientation[1])
-        return (lo, hi), False
-    if workspace == "total":
-        return tuple(phi_range), True
-    if workspace == "dextrous":
-        return (-math.pi, math.pi), True
-    return None, False
-
-
-def _feasible_candidates(model, xs, ys, cand, tol):
-    """Per candidate of cand (N, M): is it feasible?  The same test as
-    :func:`feasible_at`, staged for speed: leg lengths (3.5) on every
-    candidate, then the joint angles only on the candidates that passed."""
-    c, s = np.cos(cand), np.sin(cand)
-    tl = tol * _scale(model)
-    ok = np.ones(cand.shape, bool)
-    for leg in model.legs:
-        (px, py), (bx, by) = leg.platform_xy, leg.base_xy
-        dx = xs[:, None] + c * px - s * py - bx        # leg vector (3.8), (4.15)
-        dy = ys[:, None] + s * px + c * py - by
-        sq = dx * dx + dy * dy
-        ok &= (sq >= (leg.min - tl) ** 2) & (sq <= (leg.max + tl) ** 2)
-    if model.joint_limits:
-        r, k = np.nonzero(ok)
-        phi = cand[r, k]
-        sub = feasible_at(model, xs[r], ys[r], phi, tol)
-        ok = np.zeros(cand.shape, bool)
-        ok[r[sub], k[sub]] = True
-    if model.orientation is not None:           # (2.3): candidates of a window may leave the limits
-        ok &= (cand >= model.orientation[0] - tol) & (cand <= model.orientation[1] + tol)
-    return ok
+    return Membership(model, workspace, phi, phi_range, tol=tol).member(X, Y)
 
 
 def phi_intervals(model, x, y, tol=TOL):
@@ -444,68 +178,13 @@ def phi_intervals(model, x, y, tol=TOL):
         Disjoint closed intervals, sorted, within the orientation range, or
         within [-pi, pi] when phi is unlimited; an interval that wraps around
         +-pi is returned with ``hi > pi`` (e.g. (3.0, 3.5)).  A single
-        feasible phi is a degenerate interval (lo == hi).  ``[(0.0, 0.0)]``
-        or ``[]`` when the model has no orientation coordinate.
+        feasible phi is a degenerate interval (lo == hi, up to the tolerance).
+        ``[(0.0, 0.0)]`` or ``[]`` when the model has no orientation coordinate.
     """
-    if not model.has_w:
-        return [(0.0, 0.0)] if bool(feasible_at(model, x, y, 0.0, tol)) else []
-    xs, ys = np.array([float(x)]), np.array([float(y)])
-    cand = _candidates(model, xs, ys)[0]
-    ok = feasible_at(model, x, y, cand, tol)
-    start, length, periodic = _domain(model)
-    # cand alternates root, midpoint, root, ...; midpoints feasible -> open
-    # interval between the two neighbouring roots.
-    intervals = []
-    i = 0
-    m = len(cand)
-    while i < m:
-        if not ok[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < m and ok[j + 1]:
-            j += 1
-        lo, hi = cand[i], cand[j]
-        if i % 2 == 1:             # run starts at a midpoint: extend to the root before
-            lo = cand[i - 1]
-        if j % 2 == 1:
-            hi = cand[j + 1]
-        if not intervals or lo > intervals[-1][1]:
-            intervals.append([lo, hi])
-        else:
-            intervals[-1][1] = max(intervals[-1][1], hi)
-        i = j + 1
-    if periodic and len(intervals) > 1 and intervals[0][0] <= start + 1e-15 \
-            and intervals[-1][1] >= start + length - 1e-15:
-        first = intervals.pop(0)
-        intervals[-1][1] = first[1] + _TWO_PI
-    if periodic and len(intervals) == 1 and intervals[0][1] - intervals[0][0] >= length - 1e-15:
-        intervals = [[start, start + length]]
-    return [(float(a), float(b)) for a, b in intervals]
+    return Membership(model, tol=tol).intervals(x, y)
 
 
 # ----------------------------------------------------------------- the grid
-def default_bbox(model, margin=0.02):
-    """A box that contains the workspace: the reach of every leg.
-
-    P lies within the disc of radius ``l_i^max + |p_i|`` about base joint
-    ``b_i`` for every leg i; the box is the intersection of those discs'
-    bounding boxes, widened by ``margin`` of its size.
-
-    Returns
-    -------
-    (xmin, xmax, ymin, ymax)
-    """
-    bxy, pxy, lo, hi = _legs(model)
-    reach = hi + np.hypot(pxy[:, 0], pxy[:, 1])
-    xmin, xmax = np.max(bxy[:, 0] - reach), np.min(bxy[:, 0] + reach)
-    ymin, ymax = np.max(bxy[:, 1] - reach), np.min(bxy[:, 1] + reach)
-    if xmin >= xmax or ymin >= ymax:
-        raise ValueError(f"{model.name}: the legs' reaches do not intersect, the workspace is empty")
-    wx, wy = margin * (xmax - xmin), margin * (ymax - ymin)
-    return (float(xmin - wx), float(xmax + wx), float(ymin - wy), float(ymax + wy))
-
-
 @dataclass
 class GridResult:
     """The workspace by the discretization method.
@@ -592,21 +271,18 @@ class GridResult:
         from .result import BoundaryPoint, Loop, Workspace
         names = model.constraint_names
         units = model.constraint_units
-        scale = _scale(model)
+        scale = length_scale(model)
         loops = []
-        window, worst = _class_window(model, self.workspace, self.phi_range)
+        exact = Membership(model, self.workspace, self.phi, self.phi_range)
         for lp in self.loops:
             p = lp["points"]
-            if self.workspace == "constant" and model.has_w:
-                phi = np.full(len(p), float(self.phi))
-            else:
-                phi = feasible_phi(model, p[:, 0], p[:, 1], window=window, worst=worst)
+            phi = exact.best_phi(p[:, 0], p[:, 1])
             # Boundary points are within tol of the boundary; where the exact test says
             # "just outside", take phi at the inside end (the last bisection point).
             inner = lp.get("inner", p)
             miss = np.isnan(phi)
             if miss.any():
-                phi[miss] = feasible_phi(model, inner[miss, 0], inner[miss, 1], window=window, worst=worst)
+                phi[miss] = exact.best_phi(inner[miss, 0], inner[miss, 1])
             ph = np.where(np.isnan(phi), 0.0, phi)
             marg = np.stack(margins(model, p[:, 0], p[:, 1], ph))
             thr = np.array([active_tol * (scale if u == "length" else 1.0) for u in units])[:, None]

@@ -50,7 +50,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["TOL", "Membership", "class_window", "length_scale"]
+__all__ = ["TOL", "Membership", "class_window", "default_bbox", "length_scale"]
 
 #: Tolerance on the margins at candidate phi: lengths relative to :func:`length_scale`,
 #: angles in radians.  Only roots sit on a margin's zero; midpoints are strictly inside.
@@ -64,6 +64,29 @@ def length_scale(model) -> float:
     """The scale of :data:`TOL` for lengths: max of 1 and the largest joint coordinate."""
     pts = list(model.base.values()) + list(model.platform.values())
     return max(1.0, max(abs(c) for pt in pts for c in pt))
+
+
+def default_bbox(model, margin=0.02):
+    """A box that contains the workspace: the reach of every leg.
+
+    P lies within the disc of radius ``l_i^max + |p_i|`` about base joint
+    ``b_i`` for every leg i; the box is the intersection of those discs'
+    bounding boxes, widened by ``margin`` of its size.
+
+    Returns
+    -------
+    (xmin, xmax, ymin, ymax)
+    """
+    bxy = np.array([leg.base_xy for leg in model.legs], float)
+    pxy = np.array([leg.platform_xy for leg in model.legs], float)
+    hi = np.array([leg.max for leg in model.legs], float)
+    reach = hi + np.hypot(pxy[:, 0], pxy[:, 1])
+    xmin, xmax = np.max(bxy[:, 0] - reach), np.min(bxy[:, 0] + reach)
+    ymin, ymax = np.max(bxy[:, 1] - reach), np.min(bxy[:, 1] + reach)
+    if xmin >= xmax or ymin >= ymax:
+        raise ValueError(f"{model.name}: the legs' reaches do not intersect, the workspace is empty")
+    wx, wy = margin * (xmax - xmin), margin * (ymax - ymin)
+    return (float(xmin - wx), float(xmax + wx), float(ymin - wy), float(ymax + wy))
 
 
 def class_window(model, workspace="maximal", phi=None, phi_range=None):
@@ -131,8 +154,6 @@ class Membership:
     """
 
     def __init__(self, model, workspace="maximal", phi=None, phi_range=None, tol=TOL):
-        if getattr(model, "normal_angles", None) is not None:
-            raise ValueError("exact membership is for models of a file, not derived fixed-orientation models")
         self.model = model
         self.workspace = workspace
         self.quantifier, self.window = class_window(model, workspace, phi, phi_range)
@@ -235,9 +256,10 @@ class Membership:
         ok = self.feasible(x[:, None], y[:, None], cand, lim)
         return ok.all(axis=1) if self.quantifier == "every" else ok.any(axis=1)
 
-    def candidates(self, x, y, lim) -> np.ndarray:
+    def candidates(self, x, y, lim, ends=False) -> np.ndarray:
         """One phi inside every interval between consecutive roots (and window ends), sorted,
-        shape (N, M): the midpoints.
+        shape (N, M): the midpoints; with ``ends``, also the sorted roots and window ends
+        (N, M + 1) that bound them, as ``(mids, ends)``.
 
         The limits carry :data:`TOL`, so a feasible (or infeasible) interval of the
         widened constraints has positive width and holds its midpoint; the roots
@@ -266,7 +288,8 @@ class Membership:
         t[:, 2 * k] = 0.0
         t[:, 2 * k + 1] = length
         t.sort(axis=1)
-        return 0.5 * (t[:, 1:] + t[:, :-1]) + start
+        mids = 0.5 * (t[:, 1:] + t[:, :-1]) + start
+        return (mids, t + start) if ends else mids
 
     def _coefficients(self, x, y, lim):
         """(a, b, c) of every boundary equation, each (N, K)."""
@@ -411,17 +434,57 @@ class Membership:
             out[k:k + _CHUNK] = np.where(good, cand[np.arange(len(cand)), pick], np.nan)
         return out
 
-    def worst_phi(self, X, Y, iterations=40) -> tuple:
-        """The orientation of the window with the smallest min margin, refined by golden
-        section around the worst candidate, and that margin (lengths / :func:`length_scale`).
+    def intervals(self, x, y) -> list:
+        """The feasible phi intervals of the class's window at one working point.
 
-        Between two candidates every margin is smooth, so the worst phi of the window is a
-        local minimum of the min margin next to the worst candidate, or a candidate itself.
+        Returns
+        -------
+        list of (lo, hi)
+            Disjoint closed intervals, sorted; one that wraps around +-pi (a periodic
+            window) is returned with ``hi > pi``.  ``[(0.0, 0.0)]`` or ``[]`` for a
+            model without an orientation coordinate (or at the fixed PHI of the
+            constant class: ``[(PHI, PHI)]`` or ``[]``).
+        """
+        xs, ys = np.array([float(x)]), np.array([float(y)])
+        lim = self.limits(0.0)
+        if self.quantifier == "none":
+            return []
+        if self.quantifier == "fixed" or not self.model.has_w:
+            ph = self.window[0] if self.model.has_w else 0.0
+            return [(ph, ph)] if self._decide(xs, ys, lim)[0] else []
+        mids, ends = self.candidates(xs, ys, lim, ends=True)
+        ok = self.feasible(xs[:, None], ys[:, None], mids, lim)[0]
+        ends = ends[0]
+        out = []
+        for k in np.flatnonzero(ok):
+            lo, hi = float(ends[k]), float(ends[k + 1])
+            if out and lo <= out[-1][1] + 1e-15:
+                out[-1][1] = hi
+            else:
+                out.append([lo, hi])
+        if self.periodic and len(out) > 1 and out[0][0] <= ends[0] + 1e-15 and out[-1][1] >= ends[-1] - 1e-15:
+            first = out.pop(0)
+            out[-1][1] = first[1] + _TWO_PI
+        return [(a, b) for a, b in out]
+
+    def worst_phi(self, X, Y, iterations=40, samples=64) -> tuple:
+        """The orientation of the window with the smallest min margin, and that margin (lengths /
+        :func:`length_scale`).
+
+        The window is sampled at ``samples`` orientations and at the midpoints between the
+        roots (where a margin that dips below zero has its dip bracketed), and the smallest
+        sample is refined by golden section between its two neighbours: the min margin is
+        smooth between the kinks where the least constraint changes, so a dip narrower than
+        the sampling that stays above zero is the only one that can be missed.
         """
         x = np.atleast_1d(np.asarray(X, float)).ravel()
         y = np.atleast_1d(np.asarray(Y, float)).ravel()
         lim = self.limits(0.0)
-        cand = self.candidates(x, y, lim)
+        lo_w, hi_w = self.window
+        if self.periodic:
+            lo_w, hi_w = -math.pi, math.pi
+        dense = np.broadcast_to(np.linspace(lo_w, hi_w, samples), (len(x), samples))
+        cand = np.sort(np.concatenate([self.candidates(x, y, lim), dense], axis=1), axis=1)
         low = self.min_margin(x[:, None], y[:, None], cand)
         k = np.argmin(low, axis=1)
         n = np.arange(len(x))

@@ -345,15 +345,12 @@ class Manipulator:
     joint_limits : tuple of JointLimit
     orientation : (float, float) or None    limits on phi (2.3)
     has_w : bool           False when every platform joint sits at P (no phi)
-    normal_angles : tuple of float or None
-        Only without phi: per leg, the fixed platform orientation whose normal
-        N_U (3.9) the angle xi of that leg is measured from (derived
-        fixed-orientation models of :mod:`casws.workspaces`, whose platform
-        joints are given already turned); None: N_U = G_U for every leg.
+    parameters : Design or None
+        The declared design parameters theta (:mod:`casws.design`).
     """
 
     def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w,
-                 normal_angles=None, parameters=None):
+                 parameters=None):
         self.name = name
         self.description = description
         self.source = source
@@ -363,15 +360,6 @@ class Manipulator:
         self.joint_limits = tuple(joint_limits)
         self.orientation = orientation
         self.has_w = bool(has_w)
-        if normal_angles is not None:
-            if self.has_w:
-                raise ValueError("normal_angles are for models without an orientation coordinate")
-            if len(normal_angles) != len(self.legs):
-                raise ValueError(f"normal_angles: need one per leg ({len(self.legs)}), got {len(normal_angles)}")
-            normal_angles = tuple(float(a) for a in normal_angles)
-        self.normal_angles = normal_angles
-        if parameters is not None and normal_angles is not None:
-            raise ValueError("design parameters are for models of a file, not derived fixed-orientation models")
         self.parameters = parameters
         self._frozen = True
 
@@ -494,19 +482,16 @@ class Manipulator:
         return ca.vertcat(*[v[i] ** 2 - ca.sumsqr(d) for i, d in enumerate(self.leg_vectors_expr(u, w))])
 
     def _normals(self, w):
-        """Per leg, the platform normal N_U (3.9) that its xi is measured from: R(phi) G_U, or at the
-        fixed orientation ``normal_angles[i]`` of a derived model."""
-        if self.normal_angles is None:
-            return [self._rot(w) @ ca.DM([0.0, 1.0])] * len(self.legs)     # N_U = (-sin phi, cos phi)
-        return [ca.DM([-math.sin(a), math.cos(a)]) for a in self.normal_angles]
+        """Per leg, the platform normal N_U = R(phi) G_U (3.9) that its xi is measured from (G_U
+        without an orientation coordinate)."""
+        return [self._rot(w) @ ca.DM([0.0, 1.0])] * len(self.legs)          # N_U = (-sin phi, cos phi)
 
     def angle_expr(self, u, w, theta=None):
         """Passive joint angles (xi_1..xi_n, zeta_1..zeta_n), (3.11)-(3.14).
 
         xi_i is the signed angle from the platform normal N_U (3.9) to S_i,
         zeta_i from the base normal G_U = (0, 1) (3.10) to S_i.  Without an
-        orientation coordinate xi is measured from G_U as well, or from the
-        normal at the fixed orientation ``normal_angles[i]`` of leg i.
+        orientation coordinate xi is measured from G_U as well.
         """
         g_u = ca.DM([0.0, 1.0])           # G_U                          (3.10)
         n_us = self._normals(w)

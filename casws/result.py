@@ -71,6 +71,10 @@ class Workspace:
     complete : bool
         False when something could not be traced; ``missing`` says what.
     missing : list of str
+    limitations : list of str
+        What the result does not resolve although it is complete: features
+        narrower than the resolution (``stats["resolution"]``) that the traced
+        boundary simplifies.
     radiating_points : list of (x, y)
     stats : dict
         ``subproblems``, ``failed``, ``seconds`` and more.
@@ -92,6 +96,7 @@ class Workspace:
     workspace: str = "maximal"
     complete: bool = True
     missing: list = field(default_factory=list)
+    limitations: list = field(default_factory=list)
     radiating_points: list = field(default_factory=list)
     stats: dict = field(default_factory=dict)
     base: dict = field(default_factory=dict)
@@ -197,6 +202,8 @@ class Workspace:
             lines.append("area gradient: " + ", ".join(f"dA/d{k} = {v:.6g}" for k, v in self.gradient.items()))
         if not self.complete:
             lines.append("INCOMPLETE: " + "; ".join(self.missing))
+        for note in self.limitations:
+            lines.append(f"limitation: {note}")
         return "\n".join(lines)
 
     # ----------------------------------------------------------------- JSON
@@ -212,6 +219,7 @@ class Workspace:
             "area": self.area,
             "complete": self.complete,
             "missing": list(self.missing),
+            "limitations": list(self.limitations),
             "components": self.n_components,
             "voids": self.n_voids,
             "bifurcation_points": len(self.bifurcation_points),
@@ -244,7 +252,8 @@ class Workspace:
                       points=[BoundaryPoint(**p) for p in lp["points"]]) for lp in d["loops"]]
         return cls(model=d["model"], method=d["method"], solver=d["solver"], loops=loops,
                    workspace=d.get("workspace", "maximal"), complete=d.get("complete", True),
-                   missing=list(d.get("missing", [])), radiating_points=[tuple(p) for p in d.get("radiating_points", [])],
+                   missing=list(d.get("missing", [])), limitations=list(d.get("limitations", [])),
+                   radiating_points=[tuple(p) for p in d.get("radiating_points", [])],
                    stats=dict(d.get("stats", {})), base={k: tuple(v) for k, v in d.get("base", {}).items()},
                    options=dict(d.get("options", {})), orientation=d.get("orientation"),
                    gradient=None if d.get("gradient") is None else dict(d["gradient"]))

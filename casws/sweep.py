@@ -415,7 +415,7 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     progress : bool or callable
         One line per finished design (stderr, or to the callable).
     **options
-        Further keyword arguments of trace_workspace (``chord_length``, ``ray_step``, ...).
+        Further keyword arguments of trace_workspace (``chord_length``, ``resolution``, ...).
 
     Returns
     -------
@@ -532,7 +532,6 @@ def _parser():
     ap.add_argument("--chord-length", type=float, default=None, metavar="L",
                     help="chord length of problem (b) for every design (default: each design's mean actuator "
                          "range / 20)")
-    ap.add_argument("--ray-step", type=float, default=5.0, metavar="DEG", help="ray increment in degrees (default 5)")
     ap.add_argument("--workers", type=int, default=None, metavar="N",
                     help="local worker processes (default min(CPUs, designs)); with --dask local, its workers")
     ap.add_argument("--dask", default=None, metavar="ADDRESS",
@@ -558,12 +557,10 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     if args.chord_length is not None and not args.chord_length > 0:
         return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
-    if not 0 < args.ray_step <= 90:
-        return cli_error(f"--ray-step: must be in (0, 90] degrees, got {args.ray_step}")
     try:
         sweep = run_sweep(args.model, args.vary, method=args.method, solver=args.solver, workspace=workspace,
                           phi=phi, phi_range=phi_range, workers=args.workers, dask=args.dask, out=args.out,
-                          progress=not args.quiet, chord_length=args.chord_length, ray_step=args.ray_step)
+                          progress=not args.quiet, chord_length=args.chord_length)
     except (ModelError, SweepError) as exc:
         return cli_error(exc)
     if not args.quiet:

@@ -33,7 +33,9 @@ def _parser():
     ap.add_argument("--solver", choices=("lfopc", "ipopt"), default="lfopc", help="NLP backend (default lfopc)")
     ap.add_argument("--chord-length", type=float, default=None, metavar="L",
                     help="chord length of problem (b) (default: mean actuator range / 20)")
-    ap.add_argument("--ray-step", type=float, default=5.0, metavar="DEG", help="ray increment in degrees (default 5)")
+    ap.add_argument("--resolution", type=float, default=None, metavar="R",
+                    help="the classification's finest cell as a fraction of the workspace's box diagonal "
+                         "(default 1.5e-3): every component and void wider than 6 cells is traced")
     ap.add_argument("--out", default="workspace.json", metavar="result.json", help="JSON result (default workspace.json)")
     ap.add_argument("--plot", default="workspace.png", metavar="figure.png", help="figure (default workspace.png)")
     ap.add_argument("--export", action="append", default=[], metavar="FILE",
@@ -63,8 +65,8 @@ def _main(argv=None) -> int:
     model_path = args.model or str(DEFAULT_MODEL)
     if args.chord_length is not None and not args.chord_length > 0:
         return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
-    if not 0 < args.ray_step <= 90:
-        return cli_error(f"--ray-step: must be in (0, 90] degrees, got {args.ray_step}")
+    if args.resolution is not None and not 1e-5 <= args.resolution <= 0.1:
+        return cli_error(f"--resolution: must be in [1e-5, 0.1], got {args.resolution}")
     try:
         workspace, phi, phi_range = class_arguments(args)
     except ValueError as exc:
@@ -91,9 +93,10 @@ def _main(argv=None) -> int:
             ws = grid_workspace(model, n=args.grid, bbox="tight", workspace=workspace, phi=phi,
                                 phi_range=phi_range).to_workspace(model)
         else:
+            extra = {} if args.resolution is None else {"resolution": args.resolution}
             ws = trace_workspace(model, method=args.method, solver=args.solver, workspace=workspace, phi=phi,
-                                 phi_range=phi_range, chord_length=args.chord_length, ray_step=args.ray_step,
-                                 progress=not args.quiet)
+                                 phi_range=phi_range, chord_length=args.chord_length, progress=not args.quiet,
+                                 **extra)
     except TraceError as exc:
         print(f"casws: trace failed: {exc}", file=sys.stderr)
         return 1

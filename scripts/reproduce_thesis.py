@@ -8,12 +8,14 @@ the working point at the centroid, chord method, P-I points marked i), 5-2
 method) and 5-8 (M2 and M4 at C, chord method).  Where casws finds more than
 the thesis shows (a further component, a void), the figure shows it.
 
-Figure 5-3 (the boundary traced by the ray method from u0 = (10, 25) with the
-+phi and with the -phi modification (5.8), each pass drawn on its own over the
-maximal workspace) gets a second row with phi against the ray direction theta
-(as in Figure 5-4): casws's problem (i) reaches the farthest point of each ray
-over every orientation, so the two x-y paths coincide and the passes differ in
-the orientation they report, which the second row shows.
+Figure 5-3 (the boundary mapped by rays from u0 = (10, 25) at 5 degree
+increments with the +phi and with the -phi modification (5.8), each pass drawn
+on its own over the maximal workspace) is the thesis's experiment itself:
+problem (i) with the modified objective, each ray started from the previous
+solution (:func:`casws.problems.ray_problem`, ``phi_sign``).  A second row shows
+phi against the ray direction theta (as in Figure 5-4): the two x-y paths
+coincide where the farthest point of a ray does not depend on phi, and the
+passes differ in the orientation they report.
 
 Usage: ``python scripts/reproduce_thesis.py --out DIR [--solver lfopc|ipopt]``
 """
@@ -32,8 +34,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import casws  # noqa: E402
-from casws.result import dist_to_polyline  # noqa: E402
-from casws.tracing import TraceOptions, Tracer  # noqa: E402
+from casws.geometry import dist_to_polyline  # noqa: E402
+from casws.problems import ray_problem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
@@ -63,33 +65,50 @@ def grid_figure(rows, method, solver, path, suptitle, size=3.0):
     print(f"wrote {path}")
 
 
+def ray_pass(model, u0, sign, solver, step_deg=5.0):
+    """Problem (i) on the rays from u0 at ``step_deg`` increments with the modification (5.8)
+    ``sign * phi``, each started from the previous solution; returns the points (x, y, phi,
+    active set) of the rays that converged."""
+    prob = ray_problem(model)
+    sol = casws.get_solver(solver)
+    # the first ray starts from u0 itself, at the mid orientation (2.11)
+    x = prob.encode(u0, model.w_bar if model.has_w else None)
+    out = []
+    for th in np.radians(np.arange(0.0, 360.0, step_deg)):
+        s = np.array([np.cos(th), np.sin(th)])
+        r = sol.solve(prob, x, prob.pack(u0=u0, s=s, phi_sign=sign))
+        if r.success:
+            out.append((prob.decode_u(r.x), float(prob.decode_w(r.x)[0]), r.active))
+            x = r.x
+    return out
+
+
 def figure_5_3(solver, path):
     """The +phi and -phi passes of the ray method on M3 at C (5 <= l_i <= 20), u0 = (10, 25)."""
     model = casws.load_model(MODELS / "merlet_M3_C_fig5-2.yaml")
     full = casws.trace_workspace(model, method="chord", solver=solver)
     u0 = np.array([10.0, 25.0])           # the thesis's radiating point (5.3)
+    at_p = {f"{leg.name}.{s}" for leg in model.legs if np.hypot(*leg.platform_xy) == 0 for s in ("min", "max")}
     fig, axes = plt.subplots(2, 2, figsize=(8, 7.5))
     passes = {}
     for j, (sign, name) in enumerate(((1.0, "(a) +phi modification"), (-1.0, "(b) -phi modification"))):
-        tr = Tracer(model, "ray", solver, TraceOptions())
-        ok, w0 = tr.reachable(u0)
-        pts, closed = tr.trace_outer(u0, w0, sign)
+        pts = ray_pass(model, u0, sign, solver)
         passes[sign] = pts
-        U = np.array([p.u for p in pts])
+        U = np.array([p[0] for p in pts])
         ax = axes[0][j]
         for lp in sorted(full.loops, key=lambda lp: lp.kind != "outer"):     # voids over the outer fill
             P = np.array([[q.x, q.y] for q in lp.points])
             ax.fill(P[:, 0], P[:, 1], color="0.88" if lp.kind == "outer" else "white", zorder=0)
         ax.plot(*np.vstack([U, U[:1]]).T, "-", color="C0", lw=1)
-        red = np.array([tr.redundant(p.active) for p in pts])
+        red = np.array([len(p[2]) == 1 and p[2][0] in at_p for p in pts])
         ax.plot(U[red, 0], U[red, 1], ".", color="C3", ms=4, label="redundant (only the leg at P active)")
         ax.plot(U[~red, 0], U[~red, 1], ".", color="C0", ms=4, label="not redundant")
         ax.plot(*u0, "k+", ms=9)
         ax.set_aspect("equal")
-        ax.set_title(f"{name}, {len(pts)} rays" + ("" if closed else " (not closed)"), fontsize=8)
+        ax.set_title(f"{name}, {len(pts)} rays", fontsize=8)
         ax.tick_params(labelsize=6)
         th = np.degrees(np.arctan2(U[:, 1] - u0[1], U[:, 0] - u0[0]))
-        ph = np.array([float(p.w) for p in pts])
+        ph = np.array([p[1] for p in pts])
         o = np.argsort(th)
         axes[1][j].plot(th[o], ph[o], ".-", color="C0", ms=3, lw=0.8)
         axes[1][j].set_xlabel("ray direction theta [deg]", fontsize=7)
@@ -97,11 +116,11 @@ def figure_5_3(solver, path):
         axes[1][j].tick_params(labelsize=6)
     axes[0][0].legend(fontsize=6, loc="center")
     # the passes need not have the same rays: compare the two boundaries as curves (Hausdorff)
-    pa, pb = (np.array([p.u for p in passes[sg]]) for sg in (1.0, -1.0))
+    pa, pb = (np.array([p[0] for p in passes[sg]]) for sg in (1.0, -1.0))
     du = max(float(dist_to_polyline(pa, pb).max()), float(dist_to_polyline(pb, pa).max()))
-    fig.suptitle("Figure 5-3: M3 at C, 5 <= l_i <= 20, ray method from (10, 25) with the +phi and -phi "
-                 f"modifications\n(grey: maximal workspace by the chord method, voids white)\nthe x-y paths lie within "
-                 f"{du:.1e} of each other ({du / full.diameter:.1e} of the diameter), the orientations differ",
+    fig.suptitle("Figure 5-3: M3 at C, 5 <= l_i <= 20, rays from (10, 25) with the +phi and -phi "
+                 f"modifications (5.8)\n(grey: maximal workspace by the chord method, voids white)\nthe x-y paths lie "
+                 f"within {du:.1e} of each other ({du / full.diameter:.1e} of the diameter), the orientations differ",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -11,7 +11,7 @@ import pytest
 from casws.grid import default_bbox
 from casws.membership import Membership
 from casws.model import load_model
-from casws.tracing_v2.classify import BAND, IN, OUT, classify
+from casws.tracing.classify import BAND, IN, OUT, classify
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 

@@ -157,13 +157,20 @@ def test_joint_angle_roots_are_needed(monkeypatch):
     """On haug_tight the joint limits bound the phi intervals: leaving out their
     roots as candidates (only leg-length roots and midpoints) loses members.
     Guards the sensitivity of the sampling comparison above."""
-    import casws.grid as grid
+    from casws.membership import Membership
     m = haug_tight()
     b = tight_box(m)
     X, Y = np.meshgrid(np.linspace(b[0], b[1], 61), np.linspace(b[2], b[3], 61))
     x, y = X.ravel(), Y.ravel()
     exact = membership(m, x, y)
-    monkeypatch.setattr(grid, "_angle_equations", lambda model, tol=0.0: [])
+    coefficients = Membership._coefficients
+
+    def lengths_only(self, xs, ys, lim):          # the leg-length equations come first
+        a, b_, c = coefficients(self, xs, ys, lim)
+        n = len(lim.hi) + int((lim.lo > 0).sum())
+        return a[:, :n], b_[:, :n], c[:, :n]
+
+    monkeypatch.setattr(Membership, "_coefficients", lengths_only)
     crippled = membership(m, x, y)
     assert np.count_nonzero(exact & ~crippled) >= 3
     k = np.nonzero(exact & ~crippled)[0]

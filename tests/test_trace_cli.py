@@ -43,7 +43,7 @@ def test_trace_summary(tmp_path, capsys):
     (["--solver", "lfpoc"], "--solver: invalid choice"),
     (["--method", "grid2"], "--method: invalid choice"),
     (["--chord-length", "-1"], "--chord-length: must be a positive number"),
-    (["--ray-step", "0"], "--ray-step: must be in (0, 90]"),
+    (["--resolution", "0.5"], "--resolution: must be in [1e-5, 0.1]"),
     (["/no/such/model.yaml"], "/no/such/model.yaml: (file): cannot read"),
 ])
 def test_bad_input_one_line_exit_2(argv, what, capsys):

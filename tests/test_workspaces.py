@@ -15,7 +15,7 @@ from casws import trace as trace_cli
 from casws.grid import class_membership
 from casws.model import load_model, model_from_dict
 from casws.result import Workspace
-from casws.workspaces import check_spec, frozen_model, trace_class
+from casws.workspaces import check_spec
 
 from conftest import GOOD_PLATFORM_MODEL, MODELS
 
@@ -166,7 +166,6 @@ def test_points_record_orientation(traced_class, tmp_path):
         assert np.allclose(p.legs, m.legs_at(p.x, p.y, p.phi), atol=1e-9)
         marg = m.margins_at(p.x, p.y, p.phi)
         assert p.active and min(abs(marg[a]) for a in p.active) < 1e-5
-    assert ws.stats["orientation_samples"] >= 5 and ws.stats["refined_points"] > 0
     path = tmp_path / "t.json"
     ws.to_json(path)
     doc = json.loads(path.read_text())
@@ -179,26 +178,10 @@ def test_points_record_orientation(traced_class, tmp_path):
     assert "constant, phi = 40 deg" in c.workspace_title
 
 
-def test_frozen_model_margins_are_the_models_at_each_phi():
-    """The derived model of K orientations has, at any point, exactly the model's margins at each phi_k."""
-    m = load_model(MODELS / "haug_standard.yaml")
-    phis = [-0.3, 0.1, 0.7]
-    d, names = frozen_model(m, phis)
-    assert not d.has_w and len(d.constraint_names) == 3 * len(m.constraint_names)
-    for x, y in [(0.9, 1.3), (0.2, 0.8), (1.6, 0.3)]:
-        md = d.margins_at(x, y)
-        for k, ph in enumerate(phis):
-            mo = m.margins_at(x, y, ph)
-            for name, v in md.items():
-                if name.split(".")[0].endswith(f"@{k}") or (name.startswith(("xi", "zeta"))
-                                                            and (int(name.split(".")[0].lstrip("xizeta")) - 1) // 3 == k):
-                    assert v == pytest.approx(mo[names[name]], abs=1e-12)
-
-
 def test_constant_outside_orientation_limits_is_empty(model_writer):
     """PHI outside the orientation limits (2.3): an empty, complete result without a trace."""
     m = load_model(model_writer.good())
-    ws = trace_class(m, "constant", phi=D(120))
+    ws = casws.trace_workspace(m, workspace="constant", phi=D(120))
     assert ws.complete and ws.area == 0.0 and ws.loops == [] and "orientation limits" in ws.stats["empty"]
     assert not class_membership(m, np.array([0.5]), np.array([1.2]), "constant", phi=D(120)).any()
 
@@ -298,23 +281,6 @@ def test_merlet_m3_c_total_two_lobes_complete(traced_class, grid_class):
     assert class_membership(m, xy[:, 0], xy[:, 1], "total", phi_range=rng, tol=1e-6 * ws.diameter).all()
 
 
-def test_true_points_keep_only_true_corners():
-    """A corner between neighbouring copies of one constraint (l1@2.min, l1@3.min) is dropped; one
-    between the ends of the range (l1@0.max, l1@5.max) or between two constraints is kept."""
-    from casws.result import BoundaryPoint
-    from casws.workspaces import _true_points
-    m = load_model(MODELS / "merlet_M3_C.yaml")
-    d, names = frozen_model(m, np.linspace(D(-55), D(-35), 6))
-
-    def pt(x, active, bif):
-        return BoundaryPoint(x=x, y=0.0, phi=None, legs=[], active=active, bifurcation=bif)
-    pts = [pt(0, ["l1@2.min"], False), pt(1, ["l1@2.min", "l1@3.min"], True), pt(2, ["l1@0.max", "l1@5.max"], True),
-           pt(3, ["l1@4.min", "l2@4.max"], True), pt(4, ["l3@1.max"], False)]
-    assert [p.x for p in _true_points(pts, names, d, 6, False)] == [0, 2, 3, 4]
-    # on the circle (dextrous) copies 0 and K-1 are neighbours too
-    assert [p.x for p in _true_points(pts, names, d, 6, True)] == [0, 3, 4]
-
-
 def test_tight_grid_box_reaches_a_thin_wedge(traced_class, grid_class):
     """haug_l1max-dn_l2max-up at phi = 0: the workspace ends in a thin wedge at the corner (0, sqrt 2)
     (l1.min meets l3.max), thinner than a coarse cell of the tight box; the box used to stop at
@@ -327,14 +293,14 @@ def test_tight_grid_box_reaches_a_thin_wedge(traced_class, grid_class):
     assert (corner.x, corner.y) == pytest.approx((0.0, math.sqrt(2.0)), abs=1e-6)
 
 
-def test_total_proven_empty_by_disjoint_constants(traced_class, grid_class):
-    """haug_l1max-dn, total class of [-10, 10] deg: empty (the grid finds no member).  It used to be
-    an incomplete result (no feasible sample does not prove it); the constant-orientation workspaces
-    at the two ends, both traced complete, are disjoint, so it is proven empty and complete."""
+def test_total_proven_empty_by_the_classification(traced_class, grid_class):
+    """haug_l1max-dn, total class of [-10, 10] deg: empty (the grid finds no member).  The exact
+    classification certifies every cell of the legs' reach outside, which proves it empty: a
+    complete result without loops."""
     rng = (D(-10), D(10))
     ws = traced_class("haug_l1max-dn", "total", phi_range=rng)
     assert ws.complete and ws.loops == [] and ws.area == 0.0
-    assert "disjoint" in ws.stats["empty"]
+    assert "certified outside" in ws.stats["empty"]
     assert grid_class("haug_l1max-dn", "total", phi_range=rng, n=150).area == 0.0
     m = load_model(MODELS / "haug_l1max-dn.yaml")
     a, b = traced_class("haug_l1max-dn", "constant", phi=rng[0]), traced_class("haug_l1max-dn", "constant", phi=rng[1])
@@ -343,53 +309,16 @@ def test_total_proven_empty_by_disjoint_constants(traced_class, grid_class):
         assert not class_membership(m, xy[:, 0], xy[:, 1], "constant", phi=q.orientation["phi"]).any()
 
 
-def test_small_total_found_by_the_finer_sample_search(traced_class, grid_class):
+def test_small_total_found_by_the_classification(traced_class, grid_class):
     """haug_l1min-dn_l2min-up, total class of [-10, 10] deg: a sliver 0.13 long and 0.015 wide (area
-    0.00245), missed by the 48 x 48 sample search (the trace was incomplete) and split in two by the
-    grid on its coarse box.  The frozen model is searched again at 160 x 160, and the grid shrinks
-    its box to the members: one component each, areas within 0.5%."""
+    0.00245), which a coarse sampling misses; the classification's cells are sized on the box where
+    the workspace is, so it is found and traced: one component, area within 0.5% of the grid's."""
     rng = (D(-10), D(10))
     ws = traced_class("haug_l1min-dn_l2min-up", "total", phi_range=rng)
     ref = grid_class("haug_l1min-dn_l2min-up", "total", phi_range=rng, n=150)
     assert ws.complete, ws.missing
     assert ws.n_components == ref.n_components == 1
     assert ws.area == pytest.approx(ref.area, rel=AREA_TOL) and 0.002 < ws.area < 0.003
-
-
-def test_samples_within_the_orientation_limits():
-    """The tracer samples orientations within the model's limits (2.3): with an inclusive range of
-    20 degrees, all ``phi_samples`` of them.  At (10.57, -3.524) merlet_M2_centroid reaches only
-    phi in [-31.3, -30] deg of [-50, -30] deg; sampled over the whole circle (3 degree steps) the
-    point looked infeasible, and the tracer took it for a void it could not trace."""
-    from casws.tracing import TraceOptions, Tracer
-    from casws.workspaces import inclusive_model
-    m = load_model(MODELS / "merlet_M2_centroid.yaml")
-    rng = (D(-50), D(-30))
-    tr = Tracer(inclusive_model(m, rng), "chord", "lfopc", TraceOptions())
-    ph = tr.phis()
-    assert len(ph) == tr.opts.phi_samples and rng[0] < ph.min() and ph.max() < rng[1]
-    u = np.array([[10.57, -3.524]])
-    assert class_membership(m, u[:, 0], u[:, 1], "inclusive", phi_range=rng).all()
-    best, phi = tr.best_phi(u)
-    assert best[0] >= 0 and D(-31.3) <= phi[0] <= rng[1]
-
-
-def test_frozen_model_one_copy_of_a_leg_at_the_working_point():
-    """merlet_M4_C's leg l3 attaches at the working point C: its length does not depend on phi, so the
-    frozen model of 72 orientations has one copy of it, not 72 identical ones (every pair of those
-    was a bifurcation candidate of the tracer: the dextrous class took 113 s).  The margins are
-    still the model's at every orientation."""
-    m = load_model(MODELS / "merlet_M4_C.yaml")
-    phis = list(-math.pi + 2 * math.pi * np.arange(72) / 72)
-    d, names = frozen_model(m, phis)
-    assert [leg.name for leg in d.legs].count("l3@0") == 1 and len(d.legs) == 2 * 72 + 1
-    for x, y in [(0.5, 3.0), (-4.0, 4.5)]:
-        md = d.margins_at(x, y)
-        for k in (0, 17, 71):
-            mo = m.margins_at(x, y, phis[k])
-            for side in ("min", "max"):
-                assert md[f"l1@{k}.{side}"] == pytest.approx(mo[f"l1.{side}"], abs=1e-12)
-                assert md[f"l3@0.{side}"] == pytest.approx(mo[f"l3.{side}"], abs=1e-12)
 
 
 def test_merlet_m4_centroid_total_wedge_tip(traced_class, grid_class):
@@ -404,13 +333,3 @@ def test_merlet_m4_centroid_total_wedge_tip(traced_class, grid_class):
     assert ws.area == pytest.approx(ref.area, rel=AREA_TOL)
 
 
-def test_folds_drop_the_point_that_moved_past_its_neighbour():
-    """A square loop whose point 2 moved 1.5 along its normal-like direction past point 3 (the
-    segment 2 -> 3 now runs against the superset's): point 2, which moved farther, is dropped."""
-    from casws.workspaces import _folds
-    xy0 = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]])
-    xy = xy0.copy()
-    xy[2] = [3.5, 0.2]
-    drop = _folds(xy0, xy, np.zeros(len(xy), bool))
-    assert list(np.flatnonzero(drop)) == [2]
-    assert not _folds(xy0, xy0, np.zeros(len(xy), bool)).any()

@@ -108,16 +108,6 @@ class Evaluator:
     def count(self) -> int:
         return len(self.history)
 
-    def _radiating(self, model):
-        """The last good trace's radiating point, if reachable in ``model``."""
-        from ..grid import class_membership
-        for ev in reversed(self.history):
-            if ev.ok and ev.workspace is not None and ev.workspace.radiating_points:
-                u = np.asarray(ev.workspace.radiating_points[0], float)
-                inside = class_membership(model, u[:1], u[1:], **self.cls)
-                return tuple(map(float, u)) if bool(np.asarray(inside).ravel()[0]) else None
-        return None
-
     def _evaluate(self, theta) -> Evaluation:
         from .. import trace_workspace
         from ..gradient import GradientError
@@ -129,9 +119,6 @@ class Evaluator:
             ev.status, ev.message = "invalid", f"invalid model: {exc.keypath}: {exc.what}"
             return ev
         opts = dict(self.options)
-        rp = self._radiating(design.model) if self.history else None
-        if rp is not None and "radiating_point" not in opts:
-            opts["radiating_point"] = rp
         try:
             ws = trace_workspace(design.model, self.method, self.solver, **{k: v for k, v in self.cls.items()
                                                                              if v is not None}, **opts)

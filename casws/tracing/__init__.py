@@ -1,65 +1,134 @@
-"""Tracing the maximal workspace with no user in the loop: the chord and modified ray methods.
+"""Tracing a workspace with no user in the loop: topology first, boundary exact.
 
-The tracer finds every connected component of the accessible output set
-(2.7), traces its outer boundary and its voids, and inserts the bifurcation
-and projection-intersection (P-I) points:
+The algorithm
+-------------
+1. *Classify* (:mod:`.classify`).  The box of the legs' reach is cut into a
+   quadtree of cells, each certified wholly inside or wholly outside the
+   workspace by the exact membership test widened or narrowed by the cell's
+   half-diagonal (:class:`casws.membership.Membership`: every constraint changes
+   sign in phi only at the roots of a cos(phi) + b sin(phi) + c = 0), down to
+   cells of side h in a band about the boundary, whose centres get the exact
+   test.  The result is a lattice of points of known membership and the
+   *crossings*: pairs of neighbouring band centres of different membership,
+   between which the boundary passes.
+2. *Trace the loops* (:mod:`.loops`).  A crossing that no traced loop explains
+   seeds a loop: problem (i) on the ray from its member end places the first
+   point exactly (4.2.3, :mod:`.seeds`).  The loop is walked (:mod:`.walk`) by
+   the chord method (problem (b), 4.2.4, :mod:`.chord`) or the modified ray
+   method (problem (i) from the radiating point (2.15) of each section, 2.2.8,
+   :mod:`.ray`).  Each step first scans its circle with the exact membership
+   for the first point where it enters the workspace, and starts its
+   sub-problem there, so that the NLP places the point the membership says
+   comes next: past a P-I point (4.2.6), across a pinch or a neck, the walk
+   stays on the true boundary.  The walk closes by (4.11).  The corners where
+   the active set changes are located by the least squares (3.22)/(3.23) or,
+   between two bifurcation paths at different orientations, as P-I points
+   (step (vi) of 4.2.9; :mod:`.bifurcation`, :mod:`.pi_points`).  Stretches
+   that leave crossings of their own loop unexplained are walked again with a
+   shorter chord (4.2.4, :mod:`.refine`).  A walk that runs onto a loop
+   already traced stops at once.
+3. *Check and repair* (:mod:`.checks`, :mod:`.repair`).  Every lattice point
+   must lie inside the traced region exactly when it is a member, unless the
+   contradiction is narrower than the resolution; every traced segment must lie
+   in the band; loops must be simple and must not cross.  The stretches that
+   fail are walked again with a shorter chord.  A void joined to the outside
+   through a slit that a chord cut across is re-traced into the slit, or
+   dropped where the slit is narrower than the resolution.
+4. *Assemble* (:mod:`.components`, :mod:`.tracer`).  Outer loops run
+   counter-clockwise and voids clockwise (the workspace is always on the
+   left); each void belongs to the smallest outer loop about it; outer loops
+   that touch (closer than the resolution) are one component (2.7), and the
+   contact points are reported.
 
-1. *Feasible samples.*  A coarse x-y grid over the legs' reach, each point
-   tried at many orientations through the model's margin graph (one CasADi
-   call for the whole grid).  Every feasible sample must end up inside a
-   traced component; that is the stopping rule.
-2. *A component.*  The radiating point comes from the least squares (2.12)
-   (the first component) or is a feasible sample not yet covered.  Problem
-   (a) along a ray gives the first boundary point; the chord method then
-   solves problem (b) around the boundary (4.2.9), the modified ray method
-   sweeps rays (2.2.8).
-3. *Boundary check and P-I points.*  Every new point is tested: is a point
-   a little outside it (along the outward reference vector) reachable at
-   some orientation?  Then the trace has followed a bifurcation path into
-   the workspace past a P-I point (4.2.6).  The tracer jumps out along that
-   vector to the true boundary (problem (i)), traces the new branch back
-   clockwise ((4.12), (4.13)) until it crosses the old one, and puts the P-I
-   point at the crossing of the two curves in the x-y plane.
-4. *Voids* (2.2.7, 4.2.7): rays cold-started at the radiating point that end
-   inside the traced outer boundary, and infeasible samples inside it, mark
-   a void; it is traced from a point inside it with the minimizing ray
-   problem and then the chord method (clockwise by construction).
-5. *Redundancy* (chapter 5): where the only active inequality is a length
-   limit of a leg attached at the working point, phi is not unique; the
-   sub-problems then use the modified objectives (5.8)/(5.9), and (by the
-   chord method) the component is traced with the +phi and the -phi
-   modification and the two boundaries are superposed (the one enclosing the
-   other's points is kept).
-6. *Bifurcation points* (2.2.6, 3.3, step (vi) of 4.2.9): wherever the
-   active set changes between neighbours, the least squares (3.22) or
-   (3.23) locates the corner, which is inserted in order and labelled with
-   the (X1X2X3) notation of 4.2.5.
+The guarantee.  h is ``TraceOptions.resolution`` times the diagonal of the box
+in which the classification finds the workspace.  Every component and every
+void that contains a disc of diameter 6 h (:data:`GUARANTEE_CELLS` cells) holds
+a lattice point farther than h from its boundary, which a trace that passes the
+checks must have on the right side: so it is traced.  What is narrower (a cusp
+tip, a slit, a neck, a contact) may be simplified by the traced boundary; the
+result lists it among its limitations, and never calls a trace complete that
+fails a check.
 
-Layout: the :class:`~casws.tracing.tracer.Tracer` composes one mixin class per role (their
-methods share the tracer's state):
+The workspace classes (:mod:`casws.workspaces`) need no code here but their
+membership and the orientation their sub-problems are solved at
+(:class:`.context.ClassSpec`): the maximal and inclusive classes solve for phi;
+the constant class solves at PHI, the total and dextrous classes at the worst
+orientation of the range (problems with ``fixed_w``).
+
+Work is bounded: the classification by its evaluation budget, each walk by a
+step budget that follows the boundary's length over the chord, each repair by
+a few rounds, and the whole trace by ``time_limit``; a trace that stops says
+what is missing.
 
 ============== ==============================================================
 module         role
 ============== ==============================================================
-options        :class:`TraceOptions`, :class:`TraceError`
-state          ``_Pt``, a traced point in the tracer's bookkeeping
-oracle         feasibility oracle: min margins, reachability, samples, box
-chord          the chord method: problem (b) steps and the loop (4.2.9)
-ray            the modified ray method: sweeps, remapping, chains (2.2.8)
-pi_points      P-I points (4.2.6): jump out, trace back, place, prune
-bifurcation    bifurcation points (3.3, 4.2.9 (vi)) and their labels (4.2.5)
-voids          voids (2.2.7, 4.2.7): finding, tracing, clearing
-refine         local re-traces with shorter chords, tips of cut corners
-checks         segment check, self-crossing, overlap, uncovered samples
-tracer         the driver (:class:`Tracer`) and :func:`trace_workspace`
+options        :class:`TraceOptions`, :class:`TraceError`, :class:`StopTrace`
+state          :class:`TracePoint`, :class:`TraceLoop`, :class:`TraceLog`
+context        :class:`TraceContext` (frozen), the class spec, the problems
+runner         the one place that solves sub-problems: counts, records, stops
+classify       the quadtree classification, its lattice and crossings
+scan           exact scans for the first change of membership along a path
+placement      a bracketed point placed by its sub-problem, or by bisection
+walk           the walk along a boundary, shared by both methods (4.11)
+chord          the chord method's step, problem (b) (4.2.4)
+ray            the modified ray method's step, problem (i) (2.2.5, 2.15)
+seeds          first points of loops from crossings, problem (i) (4.2.3)
+bifurcation    bifurcation points (3.22)/(3.23) and their labels (4.2.5)
+pi_points      P-I points (4.2.6)
+refine         local re-traces with a shorter chord
+loops          seeding, walking and refining every loop
+checks         the lattice, band and crossing checks
+repair         re-traces where the checks fail; pockets of the outside
+components     components, voids and contacts
+tracer         the driver and the result
 ============== ==============================================================
 """
 
 from __future__ import annotations
 
-from ..geometry import dist_to_polyline as _dist_to_polyline
-from .options import TraceError, TraceOptions
-from .state import _Pt
-from .tracer import METHODS, Tracer, trace_workspace
+from .options import METHODS, StopTrace, TraceError, TraceOptions
+from .tracer import GUARANTEE_CELLS, trace
 
-__all__ = ["TraceOptions", "trace_workspace", "Tracer", "TraceError"]
+__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS", "GUARANTEE_CELLS", "trace", "trace_workspace"]
+
+
+def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str = "maximal", phi=None,
+                    phi_range=None, **options):
+    """Trace the complete workspace of a model: maximal, or another class of Merlet's.
+
+    Parameters
+    ----------
+    model : str, path or Manipulator
+        A model file or a loaded model.
+    method : {"chord", "ray"}
+    solver : {"lfopc", "ipopt"} or a Solver
+    workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
+        The class (:mod:`casws.workspaces`).
+    phi : float, optional
+        The orientation of the constant class, radians in [-pi, pi].
+    phi_range : (float, float), optional
+        [MIN, MAX] of the inclusive and total classes, radians in [-pi, pi].
+    **options
+        Fields of :class:`TraceOptions` (``chord_length``, ``resolution``,
+        ``time_limit``, ``cancel``, ``progress``, ``record``, ...).
+
+    Returns
+    -------
+    Workspace
+        With ``complete`` False (and ``missing`` saying what) when some part
+        could not be traced or the trace was stopped.
+
+    Raises
+    ------
+    ValueError
+        An unknown method, class or option, or orientation data that do not fit the class.
+    """
+    from ..model import Manipulator, load_model
+    if not isinstance(model, Manipulator):
+        model = load_model(model)
+    try:
+        opts = TraceOptions(**options)
+    except TypeError as exc:
+        raise ValueError(f"unknown trace option: {exc}") from None
+    return trace(model, method, solver, workspace, phi, phi_range, opts)

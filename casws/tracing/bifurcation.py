@@ -1,104 +1,102 @@
-"""Bifurcation points (2.2.6, 3.3, step (vi) of 4.2.9): the corners where the active set
-changes, located by the least squares (3.22)/(3.23), inserted in order and labelled (4.2.5).
+"""Bifurcation points (2.2.6, 3.3, step (vi) of 4.2.9): the corners where the active set changes.
+
+Between neighbours with different active sets the least squares (3.22)
+(dof active constraints) or (3.23) (one fewer, and a leg collinear with the
+working point) locates the corner, which is inserted in order and labelled
+(X1X2X3) as in 4.2.5.  Where no corner exists in x-y-phi, the two paths may
+cross only in the x-y plane, at two orientations: a P-I point (4.2.6,
+:mod:`.pi_points`).
 """
 
 from __future__ import annotations
 
 import math
+from itertools import combinations
 
 import numpy as np
 
+from ..problems import bifurcation_weights
+from .pi_points import between, pi_between
+from .placement import on_boundary
 from ..geometry import unit
-from ..problems import bifurcation_family, bifurcation_weights
-from .state import _Pt
+from .state import TracePoint
+
+__all__ = ["insert_bifurcations", "label"]
 
 
-class BifurcationMixin:
-    """Bifurcation points: a part of :class:`~casws.tracing.tracer.Tracer` (its state is the tracer's)."""
+def label(model, active) -> str:
+    """The (X1X2X3) label of 4.2.5: 0 at a minimum length, 1 at a maximum, - otherwise."""
+    return "(" + "".join("1" if f"{leg.name}.max" in active else "0" if f"{leg.name}.min" in active else "-"
+                         for leg in model.legs) + ")"
 
-    def insert_bifurcations(self, pts, closed=True):
-        """Step (vi) of 4.2.9: locate the corners where the active set changes, insert in order.
 
-        With ``closed`` False, ``pts`` is an open chain: its last and first points are not
-        neighbours.
-        """
-        out = [pts[0]]
-        n = len(pts)
-        dof = self.m.dof
-        legs = [leg.name for leg in self.m.legs]
-        for i in range(1, n + 1 if closed else n):
-            a, b = pts[i - 1], pts[i % n]
-            # an open chain's ends have no outer neighbour (a zero step: no turn to test)
-            prev = pts[i - 2].u if closed or i >= 2 else a.u
-            nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
-            if (a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active)
-                    or (self.smooth_change is not None and self.smooth_change(a.active, b.active))):
-                if i < n:
-                    out.append(b)
-                continue
-            union = tuple(sorted(set(a.active) | set(b.active)))
-            cands = []
-            if len(union) >= dof:
-                from itertools import combinations
-                cands = [(c, None) for c in combinations(union, dof)]
-            elif len(union) == dof - 1:
-                # (3.23): two active constraints and a leg collinear with P; the collinear leg is
-                # the one whose limit is alone on one side of the corner.
-                lone = [x for x in (a.active, b.active) if len(x) == 1]
-                lone_legs = [x[0].split(".")[0] for x in lone if x[0].split(".")[0] in legs]
-                others = [c.split(".")[0] for c in union if c.split(".")[0] in legs]
-                for leg in dict.fromkeys(lone_legs + others):
-                    cands.append((union, leg))
-            best = None
-            for names, col in cands:
-                # one problem for every active set (weights as parameters): one kernel per trace
-                bp = bifurcation_family(self.m)
-                # the mean orientation on the circle (a and b may lie either side of +-pi)
-                wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
-                x0 = self.x_of(0.5 * (a.u + b.u), wm)
-                r = self.solve(bp, x0, bp.pack(**bifurcation_weights(self.m, tuple(names), col)), "bifurcation")
-                if not r.success or r.f > 1e-14:
-                    continue
-                u, w = self.uw_of(r.x)
-                # feasible and between the neighbours
-                mm = self.min_margins(u[None], [0.0 if w is None else w])[0]
-                if mm < -1e-7:
-                    continue
-                da, db = np.hypot(*(u - a.u)), np.hypot(*(u - b.u))
-                if not self._between(u, a.u, b.u, prev, nxt):
-                    continue
-                if best is None or da + db < best[0]:
-                    best = (da + db, u, w, names)
-            if best is not None:
-                _, u, w, names = best
-                out.append(_Pt(u, w, tuple(names), unit(a.s1 + b.s1), bif=True, label=self.label(names)))
-            elif self.m.has_w and len(a.active) >= dof - 1 and len(b.active) >= dof - 1:
-                # No corner in x-y-phi: the two paths may cross only in the x-y plane, at two
-                # orientations, a P-I point (4.2.6) between neighbours on different paths.
-                pi = self._pi_between(a, b, prev, nxt)
-                if pi is not None:
-                    out.append(pi)
-            if i < n:
-                out.append(b)
-        return out
+def insert_bifurcations(ctx, pts, closed=True) -> list:
+    """Step (vi) of 4.2.9: the corners between neighbours with different active sets, inserted in
+    order.  With ``closed`` False, ``pts`` is an open chain (its ends are not neighbours)."""
+    out = [pts[0]]
+    n = len(pts)
+    for i in range(1, n + 1 if closed else n):
+        a, b = pts[i - 1], pts[i % n]
+        prev = pts[i - 2].u if closed or i >= 2 else a.u
+        nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
+        if not (a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active)):
+            corner = _corner(ctx, a, b, prev, nxt)
+            if corner is None and ctx.has_w and not ctx.spec.fixed:
+                corner = pi_between(ctx, a, b, prev, nxt)
+            if corner is not None:
+                out.append(corner)
+        if i < n:
+            out.append(b)
+    return out
 
-    def _between(self, u, a, b, prev, nxt):
-        """A corner found by a least squares belongs between neighbours a and b: within two
-        spacings of both, and inserting it does not make the boundary turn back on itself
-        (a turn of more than 120 degrees at a or at b)."""
-        dab = float(np.hypot(*(b - a)))
-        if max(np.hypot(*(u - a)), np.hypot(*(u - b))) > 2.0 * max(dab, self.l):
-            return False
-        for p, q, r in ((prev, a, u), (u, b, nxt)):
-            d1, d2 = q - p, r - q
-            n1, n2 = float(np.hypot(*d1)), float(np.hypot(*d2))
-            if n1 > 1e-12 * self.L and n2 > 1e-12 * self.L and float(np.dot(d1, d2)) < -0.5 * n1 * n2:
-                return False
-        return True
 
-    def label(self, active):
-        """The (X1X2X3) label of 4.2.5: 0 at a minimum length, 1 at a maximum, - otherwise."""
-        s = ""
-        for leg in self.m.legs:
-            s += "1" if f"{leg.name}.max" in active else "0" if f"{leg.name}.min" in active else "-"
-        return f"({s})"
+def _candidates(ctx, a, b):
+    """(constraint names, collinear leg) of every least squares to try between a and b."""
+    dof = 2 + (1 if ctx.has_w and not ctx.spec.fixed else 0)
+    union = tuple(sorted(set(a.active) | set(b.active)))
+    legs = [leg.name for leg in ctx.model.legs]
+    if len(union) >= dof:
+        return [(c, None) for c in combinations(union, dof)]
+    if len(union) == dof - 1 and dof == 3:
+        # (3.23): two active constraints and a leg collinear with P; the collinear leg is the
+        # one whose limit is alone on one side of the corner.
+        lone = [x[0].split(".")[0] for x in (a.active, b.active) if len(x) == 1]
+        others = [c.split(".")[0] for c in union]
+        return [(union, leg) for leg in dict.fromkeys(lone + others) if leg in legs]
+    return []
+
+
+def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
+    """The bifurcation point between neighbours a and b, or None."""
+    bp = ctx.problems.bifurcation
+    names = bp.meta.get("names", ctx.model.constraint_names)
+    best = None
+    for act, col in _candidates(ctx, a, b):
+        if any(n not in names for n in act):
+            continue
+        # the mean orientation on the circle (a and b may lie either side of +-pi)
+        wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
+        weights = _weights(ctx, names, act, col)
+        r = ctx.runner.solve(bp, ctx.x_of(bp, 0.5 * (a.u + b.u), wm), ctx.pack(bp, wm, **weights), "bifurcation")
+        if not r.success or r.f > 1e-14:
+            continue
+        pt = ctx.point_of(bp, r, unit(a.s1 + b.s1), w_fixed=wm, kind="bifurcation")
+        if not on_boundary(ctx, pt.u):
+            continue
+        if not between(ctx, pt.u, a.u, b.u, prev, nxt):
+            continue
+        d = float(np.hypot(*(pt.u - a.u)) + np.hypot(*(pt.u - b.u)))
+        if best is None or d < best[0]:
+            best = (d, TracePoint(u=pt.u, w=pt.w, active=tuple(act), s1=pt.s1, kind="bifurcation",
+                                  label=label(ctx.model, act)))
+    return None if best is None else best[1]
+
+
+def _weights(ctx, names, act, col):
+    """The parameters of the bifurcation family for one active set (over ``names``, which at a
+    fixed orientation leave out the orientation limits)."""
+    if tuple(names) == tuple(ctx.model.constraint_names):
+        return bifurcation_weights(ctx.model, tuple(act), col)
+    legs = [leg.name for leg in ctx.model.legs]
+    return {"active": np.array([1.0 if n in act else 0.0 for n in names]),
+            "collinear": np.array([1.0 if leg == col else 0.0 for leg in legs])}

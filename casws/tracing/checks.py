@@ -1,146 +1,136 @@
-"""Checks of traced loops: segments that do not follow the boundary, self-crossings, overlapping
-components, and feasible samples that no traced component covers.
+"""The checks a trace must pass before it is called complete.
+
+* Every crossing of the classification lies near a traced loop (the driver's
+  stopping rule, :mod:`.tracer`).
+* The lattice: every leaf centre of the classification whose membership is
+  known lies inside the traced region exactly when it is a member, unless it
+  is within the tolerance of a traced loop (:func:`lattice_mismatches`).  With
+  the crossings, this is what makes a missed component, a missed void, a
+  skipped slit, a cut-off tip or a loop traced twice visible, down to the
+  resolution.
+* The traced boundary lies in the band: a point sampled on a segment that lies
+  in a certified cell, farther than the tolerance from its border, is off the
+  boundary (:func:`segments_off_band`).
+* Every loop is a simple polygon and no two loops cross (:func:`crossings`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.path import Path as MPath
 
-from ..geometry import crosses, dist_to_polyline, segment_distances, winding
+from ..geometry import line_params
+
+from .classify import BAND
+
+__all__ = ["winding_of", "lattice_mismatches", "segments_off_band", "crossings"]
 
 
-class ChecksMixin:
-    """Checks of traced loops: a part of :class:`~casws.tracing.tracer.Tracer` (its state is the tracer's)."""
+def winding_of(loops, pts) -> np.ndarray:
+    """Winding number of the traced loops about each point: outer loops count +1, voids -1
+    (their orientation), so members are 1 and the rest 0."""
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    w = np.zeros(len(pts), dtype=int)
+    for lp in loops:
+        xy = lp.xy
+        if len(xy) < 3:
+            continue
+        inside = MPath(xy).contains_points(pts)
+        w += np.where(inside, 1 if lp.kind == "outer" else -1, 0)
+    return w
 
-    def _segment_check(self, ws):
-        """Check that each boundary segment of the result follows the boundary.
 
-        Segments shorter than a quarter of the shortest chord used are not
-        checked (near corners the inserted bifurcation points make short ones).
-        Returns the bad segments as (a, b) pairs.
-        """
-        bad = []
-        for lp in ws.loops:
-            if len(lp.xy) < 3 or not lp.closed:
+def lattice_mismatches(cls, membership, loops, tol) -> np.ndarray:
+    """The leaf centres whose membership the traced region contradicts where the contradiction
+    is resolved: a member outside the traced region whose disc of radius ``tol`` is in the
+    workspace, or a non-member inside it whose disc of radius ``tol`` is outside (the slack
+    tests of :class:`~casws.membership.Membership`).  A part of the workspace or of its
+    outside narrower than the resolution (a cusp, a neck, a contact) contradicts nothing.
+
+    Returns
+    -------
+    (n, 2) ndarray
+    """
+    c = cls.centres()
+    w = winding_of(loops, c)
+    bad = np.flatnonzero((w == 1) != cls.member)
+    if len(bad) == 0:
+        return np.zeros((0, 2))
+    p = c[bad]
+    mem = cls.member[bad]
+    sure = np.zeros(len(bad), bool)
+    if mem.any():
+        sure[mem] = membership.member(p[mem, 0], p[mem, 1], slack=-tol)
+    if (~mem).any():
+        sure[~mem] = ~membership.member(p[~mem, 0], p[~mem, 1], slack=tol)
+    return p[sure]
+
+
+def segments_off_band(cls, loop, tol):
+    """Indices of the loop's segments that leave the band: a point sampled on them (every half
+    cell) lies in a certified cell farther than ``tol`` inside it."""
+    xy = loop.xy
+    n = len(xy)
+    if n < 2:
+        return []
+    a = xy
+    b = np.roll(xy, -1, axis=0) if loop.closed else np.vstack([xy[1:], xy[-1:]])
+    ln = np.hypot(*(b - a).T)
+    k = np.maximum(1, np.ceil(ln / (0.5 * cls.h)).astype(int))
+    seg = np.repeat(np.arange(n), k)
+    t = np.concatenate([(np.arange(m) + 0.5) / m for m in k])
+    p = a[seg] + t[:, None] * (b - a)[seg]
+    leaf = cls.locate(p)
+    ok = leaf >= 0
+    cert = np.zeros(len(p), bool)
+    cert[ok] = cls.status[leaf[ok]] != BAND
+    if not cert.any():
+        return []
+    # how deep inside its certified cell each such sample lies
+    li = leaf[cert]
+    s = cls.sides(li)
+    c = cls.centres(li)
+    depth = 0.5 * s - np.max(np.abs(p[cert] - c), axis=1)
+    bad = seg[cert][depth > tol]
+    return sorted(set(bad.tolist()))
+
+
+def crossings(loops):
+    """Pairs of crossing segments: ``(i, a, j, b)`` for segment a of loop i and segment b of
+    loop j (i == j: the loop crosses itself; neighbouring segments are not pairs)."""
+    segs = []
+    for i, lp in enumerate(loops):
+        xy = lp.xy
+        if len(xy) < 3:
+            continue
+        e = np.roll(xy, -1, axis=0) if lp.closed else np.vstack([xy[1:], xy[-1:]])
+        for a in range(len(xy)):
+            segs.append((i, a, len(xy), xy[a], e[a]))
+    if not segs:
+        return []
+    P = np.array([s[3] for s in segs])
+    Q = np.array([s[4] for s in segs])
+    lo, hi = np.minimum(P, Q), np.maximum(P, Q)
+    out = []
+    order = np.argsort(lo[:, 0])
+    # sweep in x: only segments whose x ranges overlap are compared
+    for k, ia in enumerate(order):
+        cand = order[k + 1:]
+        cand = cand[lo[cand, 0] <= hi[ia, 0]]
+        if len(cand) == 0:
+            continue
+        cand = cand[(lo[cand, 1] <= hi[ia, 1]) & (hi[cand, 1] >= lo[ia, 1])]
+        hit = cand[_proper_cross_many(P[ia], Q[ia], P[cand], Q[cand])]
+        for ib in hit:
+            (i, a, n, _, _), (j, b, _, _, _) = segs[ia], segs[ib]
+            if i == j and (abs(a - b) <= 1 or abs(a - b) == n - 1):
                 continue
-            phis = [p.phi for p in lp.points] if self.m.has_w else None
-            xy = lp.xy
-            bad += [(xy[i], xy[(i + 1) % len(xy)]) for i in self._bad_segments(xy, phis, 0.25 * self._lmin)]
-        return bad
+            out.append((i, a, j, b) if (i, a) <= (j, b) else (j, b, i, a))
+    return out
 
-    def _bad_segments(self, xy, phis, lmin, idx=None):
-        """Indices i of the segments xy[i] -> xy[i+1] of a closed loop that do not follow the boundary.
 
-        At the middle of each segment longer than ``lmin`` (only those in
-        ``idx``, if given), a point a little inside (left of the segment, a
-        quarter of its length) must be reachable and a point as far outside
-        must not.  A segment across a missed section (a pocket the trace jumped
-        over, a bulge it cut off) fails one of the two tests.
-        """
-        xy = np.asarray(xy, float)
-        n = len(xy)
-        a, b = xy, np.roll(xy, -1, axis=0)
-        d = b - a
-        ln = np.hypot(d[:, 0], d[:, 1])
-        sel = np.flatnonzero(ln > lmin)
-        if idx is not None:
-            sel = np.intersect1d(sel, np.asarray(idx, int) % n)
-        if len(sel) == 0:
-            return []
-        nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]     # left normal: inside
-        mid = 0.5 * (a[sel] + b[sel])
-        off = 0.25 * ln[sel, None]
-        inner, _ = self.best_phi(mid + off * nrm)
-        outer, _ = self.best_phi(mid - off * nrm)
-        bad = []
-        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
-            i = sel[k]
-            # Refine the doubtful ones with the full orientation search, at a quarter and at
-            # a twentieth of the segment: near a corner or in a cusp thinner than a quarter
-            # segment one offset may cross the boundary; a missed section fails both.
-            hint = None
-            if phis is not None:
-                pa, pb = phis[i], phis[(i + 1) % n]
-                hint = [pa, pb, 0.5 * (pa + pb)]        # the orientations at the ends
-            # lazily: the first reachable point inside, the first unreachable one outside decide
-            inside = any(self.reachable(mid[k] + f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05, 0.01))
-            if not inside or all(self.reachable(mid[k] - f * ln[i] * nrm[k], hint)[0] for f in (0.25, 0.05)):
-                # A loop that passes through a pinch (two parts of the workspace touching at
-                # a point, e.g. tangent leg circles) runs by this segment a second time there.
-                others = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-                if len(others) and segment_distances(mid[k], a[others], b[others]).min() <= 0.1 * ln[i]:
-                    continue
-                bad.append(int(i))
-        return bad
-
-    #: Largest distance, as a fraction of the loop's extent, by which the boundary may stray
-    #: from the middle of a traced segment (issue 4 allows 1% of the diameter anywhere).
-    RAY_TOL = 1e-3
-
-    def _coarse_segments(self, xy, phis, idx):
-        """Indices i in ``idx`` of segments xy[i] -> xy[i+1] whose middle is farther than
-        ``RAY_TOL`` of the extent from the boundary: the point that far inside (left) is not
-        reachable, or the point that far outside is.  Only segments longer than four times
-        that distance are tested (shorter ones cannot stray farther than the check of
-        :meth:`_bad_segments` allows)."""
-        idx = np.asarray(idx, int)
-        if len(idx) == 0:
-            return []
-        tol = self.RAY_TOL * float(np.max(np.ptp(xy, axis=0)))
-        d = np.roll(xy, -1, axis=0)[idx] - xy[idx]
-        ln = np.hypot(d[:, 0], d[:, 1])
-        keep = ln > 4.0 * tol
-        idx, d, ln = idx[keep], d[keep], ln[keep]
-        if len(idx) == 0:
-            return []
-        nrm = np.column_stack([-d[:, 1], d[:, 0]]) / ln[:, None]          # left normal: inside
-        mid = xy[idx] + 0.5 * d
-        inner, _ = self.best_phi(mid + tol * nrm)
-        outer, _ = self.best_phi(mid - tol * nrm)
-        bad = []
-        for k in np.flatnonzero((inner < 0) | (outer >= -self._phi_tol())):
-            hint = None if phis is None else [phis[idx[k]], phis[(idx[k] + 1) % len(xy)]]
-            if not self.reachable(mid[k] + tol * nrm[k], hint)[0] or self.reachable(mid[k] - tol * nrm[k], hint)[0]:
-                bad.append(int(idx[k]))
-        return bad
-
-    @staticmethod
-    def _self_crossing(xy, idx):
-        """True if a segment xy[i] -> xy[i+1] (i in idx) of a closed loop crosses a
-        non-adjacent segment of the loop."""
-        n = len(xy)
-        a, b = xy, np.roll(xy, -1, axis=0)
-        for i in np.asarray(idx, int) % n:
-            j = np.delete(np.arange(n), [(i - 1) % n, i, (i + 1) % n])
-            if crosses(a[i], b[i], np.stack([a[j], b[j]], axis=1)):
-                return True
-        return False
-
-    def _overlapping(self, ws):
-        """Pairs of components whose outer loops overlap: a point of one lies inside the other,
-        farther than a tenth of a chord from its boundary.  Components are disjoint (2.7), so
-        the areas of overlapping loops would be counted twice."""
-        outer = [lp for lp in ws.loops if lp.kind == "outer" and len(lp.points) >= 3]
-        pairs = []
-        for a in outer:
-            for b in outer:
-                if a.component >= b.component:
-                    continue
-                for p, q in ((a, b), (b, a)):
-                    inside = winding(q.xy, p.xy) > 0
-                    if inside.any() and (dist_to_polyline(p.xy[inside], q.xy) > 0.1 * self.l).any():
-                        pairs.append((a.component, b.component))
-                        break
-        return pairs
-
-    def _uncovered(self, pts, loops):
-        """Indices of points outside every traced region and away from every traced loop."""
-        if len(pts) == 0:
-            return np.zeros(0, dtype=int)
-        w = np.zeros(len(pts), dtype=int)
-        near = np.zeros(len(pts), dtype=bool)
-        for _, _, lp, closed in loops:
-            xy = np.array([p.u for p in lp])
-            w += winding(xy, pts)
-            near |= dist_to_polyline(pts, xy) < max(self.l, 0.5 * self.sample_spacing)
-        return np.flatnonzero((w <= 0) & ~near)
+def _proper_cross_many(p1, p2, q1, q2) -> np.ndarray:
+    """Whether segment p1p2 crosses each segment q1[k]q2[k] at interior points of both."""
+    den, t, s = line_params(p1, p2 - p1, q1, q2 - q1)
+    eps = 1e-9
+    return (np.abs(den) > 1e-300) & (t > eps) & (t < 1 - eps) & (s > eps) & (s < 1 - eps)

@@ -1,5 +1,11 @@
-"""Local refinement: stretches of a loop re-traced with shorter chords (4.2.4), and the tips
-of corners that a chord cuts off.
+"""Local re-traces: a stretch of a loop walked again with a shorter chord (4.2.4).
+
+The thesis warns that too long a chord misses whole sections of the boundary.
+A stretch between two traced points whose segments leave crossings of the
+classification unexplained (a slit or a pocket jumped, a tip cut off) is
+walked again from its first point to its last with the chord halved, then
+halved again, each attempt with ``dataclasses.replace(ctx, chord=...)``; the
+first that explains the crossings is spliced in.
 """
 
 from __future__ import annotations
@@ -8,172 +14,199 @@ from dataclasses import replace
 
 import numpy as np
 
-from .state import _Pt
+from ..geometry import rotate, shoelace, unit
+from .bifurcation import insert_bifurcations
+from .walk import walk
+
+__all__ = ["retrace", "runs", "densify"]
 
 
-class RefineMixin:
-    """Local refinement: a part of :class:`~casws.tracing.tracer.Tracer` (its state is the tracer's)."""
+def retrace(ctx, follower, loop, i0, i1, score) -> bool:
+    """Re-trace the stretch pts[i0] -> pts[i1] of a closed loop (indices modulo its length,
+    i0 < i1) with chords l/2, l/4, ... (``refine_halvings`` at most, not below half the
+    resolution), l the loop's chord.  The loop takes the new stretch (its points may then
+    start elsewhere: a stretch through the start is rotated first) and its ``shortest``
+    chord; returns whether it changed.
 
-    #: Most halvings of the chord length in a local re-trace: down to l / 64.
-    REFINE_HALVINGS = 6
+    Parameters
+    ----------
+    score : callable (points of a whole loop) -> int
+        What is wrong with a loop near the stretch (the checks' count); an attempt is
+        kept when it lowers it.
 
-    def _refine_loops(self, loops):
-        """Re-trace with shorter chords where the chord l is too long for the boundary, in place.
+    """
+    pts = loop.points
+    n = len(pts)
+    if i1 >= n:                                    # rotate so that the stretch does not wrap
+        pts = pts[i0 % n:] + pts[:i0 % n]
+        i0, i1 = 0, i1 - i0
+    a, b = pts[i0], pts[i1 % n]
 
-        The thesis notes (4.2.4) that too long a chord misses whole sections of
-        the boundary.  Two signs of it are handled locally, by re-tracing the
-        stretch between two traced points with the chord halved (l/2, l/4, ...,
-        at most ``REFINE_HALVINGS`` times) until the new stretch is acceptable,
-        and splicing it in:
+    def splice(sub):
+        return pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
 
-        * outer-boundary chords closer to a void than twice their length (a
-          slit narrower than a chord, jumped over, makes a part of the outer
-          boundary look like a void).  Accepted when the stretch either keeps
-          two chords from the void (a true void) or runs once around it (the
-          "void" is then dropped); still unresolved at l / 64, it is reported
-          missing;
-        * a segment that fails the segment check (it jumps over a pocket or
-          cuts off a bulge).
+    old = score(pts)
+    best = None
+    span = float(np.hypot(*(b.u - a.u)))
+    l = loop.chord
+    for _ in range(ctx.options.refine_halvings):
+        l *= 0.5
+        if l < 0.5 * ctx.h:
+            break
+        lctx = replace(ctx, chord=l)
+        mark = ctx.log.checkpoint()
+        steps = int(min(ctx.options.k_max, 40 * max(span, ctx.chord) / l + 20))
+        res = walk(lctx, follower, a, steps, end=b.u)
+        ctx.log.rollback(mark)                     # a failed attempt is not a result: the checks decide
+        if not res.closed:
+            continue
+        cand = splice(insert_bifurcations(lctx, res.points + [b], closed=False)[1:-1])
+        left = score(cand)
+        if best is None or left < best[0]:
+            best = (left, cand, l)
+        if left == 0:
+            break
+    if best is None or best[0] >= old:
+        return False
+    loop.points = best[1]
+    loop.shortest = min(loop.shortest, best[2])
+    return True
 
-        A re-traced stretch is accepted only if it passes the segment check
-        and does not cross the rest of its loop.  Bifurcation points are
-        inserted (again) on the loops that changed.
-        """
-        for kind in ("outer", "void"):
-            for k in range(len(loops)):
-                if k >= len(loops) or loops[k][1] != kind or not loops[k][3] or len(loops[k][2]) < 3:
-                    continue
-                changed = self._clear_voids(loops, k) if kind == "outer" else False
-                comp, knd, pts, closed = loops[k]
-                phis = [p.w for p in pts] if self.m.has_w else None
-                for i in sorted(self._bad_segments(np.array([p.u for p in pts]), phis, 0.25 * self.l), reverse=True):
-                    res = self._retrace(pts, i, i + 1)
-                    if res is not None:
-                        pts, changed = res[0], True
-                if changed:
-                    loops[k] = (comp, knd, self.insert_bifurcations(pts), closed)
-        # The segment check of run() tests every segment longer than a quarter of the shortest
-        # chord used anywhere: corners cut at that scale get their tips (:meth:`_tips`).
-        for k, (comp, knd, pts, closed) in enumerate(loops):
-            if closed and len(pts) >= 3:
-                loops[k] = (comp, knd, self._tips(pts, range(len(pts)), 0.25 * self._lmin)[0], closed)
 
-    def _trace_between(self, a: _Pt, b: _Pt, l, budget):
-        """The points strictly between boundary points a and b, chord-traced with chord l
-        (counter-clockwise, at most ``budget`` steps); None if b is not reached."""
-        l0, nmiss = self.l, len(self.missing)
-        self.l = l
-        if self.solver.name == "lfopc":
-            # LFOPC scales f by DELTA / |grad f| = (l/L)^2 (times a constant), and its gradient
-            # test is absolute: with a shorter chord it stops short on a path where phi moves
-            # much for little omega.  Its tolerance follows that scale.
-            self._chord_overrides = {"eps_g": self.solver.opts["eps_g"] * (l / l0) ** 2}
-        try:
-            # at most 600 steps per attempt: short chords are slow, and a stretch that needs more
-            # is better reported unresolved than traced for minutes
-            steps = min(self.opts.k_max, int(budget / l) + 100, 600)
-            sub, reached, _ = self.chord_loop(replace(a), 1.0, 0.0, max_steps=steps, end=b.u)
-        finally:
-            self.l = l0
-            self._chord_overrides = {}
-            del self.missing[nmiss:]          # a failed attempt is not a result: the checks decide
-        return sub[1:] if reached else None
+def runs(segs, n):
+    """Contiguous runs (i0, i1) of segment indices (i1 exclusive: the stretch pts[i0] -> pts[i1]),
+    gaps of one segment bridged."""
+    segs = sorted(set(int(x) % n for x in segs))
+    runs, start = [], segs[0]
+    for s0, s1 in zip(segs, segs[1:] + [None]):
+        if s1 is None or s1 > s0 + 2:
+            runs.append((start, s0 + 1))
+            start = s1
+    return runs
 
-    def _retrace(self, pts, i0, i1, accept=None):
-        """Re-trace the stretch of a closed loop between pts[i0] and pts[i1] (indices taken
-        modulo the length, i0 < i1) with chords l/2, l/4, ...
 
-        Returns ``(new_pts, lh)`` for the first chord lh whose stretch passes the
-        segment check, does not cross the rest of the loop and satisfies
-        ``accept(new_pts, stretch_indices, lh)``; None if none does.  The new
-        loop may start elsewhere than ``pts`` (a stretch through the start is
-        rotated first).
-        """
-        n = len(pts)
-        if i1 >= n:                                    # rotate so that the stretch does not wrap
-            pts = pts[i0:] + pts[:i0]
-            i0, i1 = 0, i1 - i0
-        a, b = pts[i0], pts[i1 % n]
-        xy = np.array([p.u for p in pts] + [pts[0].u])
-        # At most twice the perimeter, and thirty times the stretch's span: a slit re-traced at a
-        # short chord runs in and out, but a re-trace that wanders for longer is lost (at l/64 the
-        # whole perimeter would be thousands of slow steps).
-        span = max(float(np.hypot(*(b.u - a.u))), self.l)
-        budget = min(2.0 * float(np.hypot(*np.diff(xy, axis=0).T).sum()), 30.0 * span)
-        for h in range(1, self.REFINE_HALVINGS + 1):
-            lh = self.l / 2 ** h
-            sub = self._trace_between(a, b, lh, budget)
-            if sub is None:
+#: The area budget of :func:`densify`: a loop's chords may leave out this fraction of its area
+#: (the area between a chord and its arc is about 2/3 of its sagitta times its length).
+AREA_BUDGET = 1e-3
+
+
+def densify(ctx, follower_kind, loop, rounds=6):
+    """Points inserted where a segment strays from the boundary: the boundary point on the
+    perpendicular bisector of each segment is found by the exact membership, and where it lies
+    farther from the segment than the loop's tolerance it is placed by problem (i) on that
+    line (2.2.3) and inserted; repeated for the new segments.
+
+    The tolerance is half a classification cell, or less on a loop whose area is small for its
+    length: 1.5 :data:`AREA_BUDGET` times area / perimeter, so that the chords lose at most
+    about that fraction of the area.  Returns how many points were inserted.
+    """
+    from .placement import bisect_point, place
+    h = ctx.classification.h
+    mem = ctx.membership
+    added = 0
+    for _ in range(rounds):
+        xy = loop.xy
+        n = len(xy)
+        if n < 3 or not loop.closed:
+            return added
+        b = np.roll(xy, -1, axis=0)
+        d = b - xy
+        ln = np.hypot(d[:, 0], d[:, 1])
+        area = abs(shoelace(xy))
+        tol = max(1e-9 * ctx.L, min(0.5 * h, 1.5 * AREA_BUDGET * area / max(float(ln.sum()), 1e-300)))
+        sel = np.flatnonzero(ln > 4.0 * tol)
+        if len(sel) == 0:
+            return added
+        mid = 0.5 * (xy[sel] + b[sel])
+        nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]         # left: into the workspace
+        q, inside = _boundary_on_normals(mem, mid, nrm, 0.5 * ln[sel])
+        dev = np.hypot(*(q - mid).T)
+        far = np.flatnonzero(inside & (dev > tol))
+        if len(far) == 0:
+            return added
+        new = {}
+        for k in far:
+            i = int(sel[k])
+            t_in, t_out, s, u0 = _normal_bracket(mem, mid[k], nrm[k], 0.5 * ln[i])
+            if s is None:
                 continue
-            # its corners first: a chord across one (a slit's sharp tip) would fail the check
-            sub = self.insert_bifurcations([a] + sub + [b], closed=False)[1:-1]
-            cand = pts[:i0 + 1] + sub + pts[i1:] if i1 < n else pts[:i0 + 1] + sub
-            idx = np.arange(i0, i0 + len(sub) + 1)
-            cand, idx, bad = self._tips(cand, idx, 0.25 * lh)
-            cxy = np.array([p.u for p in cand])
-            if bad is None:                    # (else _tips checked these very points)
-                bad = self._bad_segments(cxy, [p.w for p in cand] if self.m.has_w else None, 0.25 * lh, idx=idx)
-            if bad or self._self_crossing(cxy, idx):
-                continue
-            if accept is not None and not accept(cand, idx, lh):
-                continue
-            self.log(f"  boundary from ({a.u[0]:.4g}, {a.u[1]:.4g}) to ({b.u[0]:.4g}, {b.u[1]:.4g}) re-traced "
-                     f"with l = {lh:.4g}: {len(sub)} points")
-            self._lmin = min(self._lmin, lh)
-            return cand, lh
-        return None
 
-    def _tips(self, pts, idx, lmin, rounds=3):
-        """Tips put on the segments pts[i] -> pts[i+1] (i in idx) that cut one off.
+            def path(t, u0=u0, s=s):
+                return u0[None, :] + np.asarray(t, float)[:, None] * s[None, :]
 
-        A corner where the active set does not change (the tip of a slit's wall, where
-        the feasible orientation window closes and the projection of one bifurcation
-        path turns back) has no bifurcation point, and a chord always cuts it off, by
-        nearly the chord's length.  Its tip is the feasible point nearest a target
-        outside the segment (the nearest-feasible problem, started in the part cut
-        off).  Returns the points, the indices of the segments now in the stretch, and
-        the bad segments among them (:meth:`_bad_segments` at ``lmin``) when the last
-        round checked the points returned, else None.
-        """
-        idx = list(idx)                        # contiguous: the segments of one stretch
-        bad = None
-        for _ in range(rounds if idx else 0):
-            xy = np.array([p.u for p in pts])
-            phis = [p.w for p in pts] if self.m.has_w else None
-            bad = self._bad_segments(xy, phis, lmin, idx=idx)
-            added = 0
-            for i in sorted(bad, reverse=True):
-                tip = self._tip(pts[i], pts[(i + 1) % len(pts)])
-                if tip is not None:
-                    pts = pts[:i + 1] + [tip] + pts[i + 1:]
-                    added += 1
-            if not added:
-                break
-            bad = None                         # the points changed: not checked yet
-            idx = list(range(idx[0], idx[-1] + added + 1))
-        return pts, idx, bad
+            a_pt = loop.points[i]
 
-    def _tip(self, a: _Pt, b: _Pt):
-        """The boundary point nearest a target a segment's length outside ab's middle, when
-        ab cuts off a part of the workspace (a point a quarter of its length outside is
-        reachable) and the point lies beside ab, outside it; else None."""
-        d = b.u - a.u
-        ln = float(np.hypot(*d))
-        if ln <= 1e-12 * self.L:
-            return None
-        out = np.array([d[1], -d[0]]) / ln                 # right of ab: outside
-        mid = 0.5 * (a.u + b.u)
-        hint = None if a.w is None else [a.w, b.w]
-        ok, w0 = self.reachable(mid + 0.25 * ln * out, hint)
-        target = mid + ln * out
-        if not ok or self.reachable(target, hint)[0]:
-            return None
-        r = self.solve(self.nearest, self.x_of(mid + 0.25 * ln * out, w0), self.nearest.pack(ut=target), "tip")
-        if not r.success:
-            return None
-        # the nearest feasible point to an unreachable target is on the boundary
-        u, w = self.uw_of(r.x)
-        t = float(np.dot(u - a.u, d)) / ln ** 2
-        if not (0.0 < t < 1.0 and float(np.dot(u - mid, out)) > 0.25 * ln and self.reachable(u, w)[0]):
-            return None
-        return _Pt(u, w, self.model_active(r), out)
+            def s1_new(u, a_pt=a_pt):
+                return rotate(unit(u - a_pt.u), -0.5 * np.pi)
+
+            def on_ray(u, u0=u0, s=s, t_in=t_in, t_out=t_out):
+                t = float(np.dot(u - u0, s))
+                slack = (t_out - t_in) + 1e-7 * ctx.L
+                return t_in - slack <= t <= t_out + slack
+
+            u_in, u_out = path(np.array([t_in]))[0], path(np.array([t_out]))[0]
+            pt = place(ctx, ctx.problems.ray, "ray", u_in, u_out, {"u0": u0, "s": s}, s1_new, on_ray, a_pt.w)
+            if pt is None:
+                pt = bisect_point(ctx, path, t_out, t_in, s1_new)
+            new[i] = pt
+        if not new:
+            return added
+        pts = []
+        for i, p in enumerate(loop.points):
+            pts.append(p)
+            if i in new:
+                pts.append(new[i])
+        loop.points = pts
+        added += len(new)
+    return added
+
+
+def _boundary_on_normals(mem, mid, nrm, reach, samples=17, bisections=24):
+    """Per segment, the boundary point nearest its middle on the normal line within ``reach``
+    (exact membership: the sign change nearest the middle, bisected), and whether one exists."""
+    t = np.linspace(-1.0, 1.0, samples)
+    P = mid[:, None, :] + (t[None, :, None] * reach[:, None, None]) * nrm[:, None, :]
+    m = mem.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(len(mid), samples)
+    change = m[:, 1:] != m[:, :-1]
+    c = samples // 2                                    # the middle sample (t = 0)
+    dist = np.abs(np.arange(samples - 1) + 0.5 - c)
+    cost = np.where(change, dist[None, :], np.inf)
+    j = np.argmin(cost, axis=1)
+    ok = np.isfinite(cost[np.arange(len(mid)), j])
+    lo, hi = t[j], t[j + 1]
+    mlo = m[np.arange(len(mid)), j]
+    for _ in range(bisections):
+        tm = 0.5 * (lo + hi)
+        pm = mid + (tm * reach)[:, None] * nrm
+        v = mem.member(pm[:, 0], pm[:, 1])
+        same = v == mlo
+        lo, hi = np.where(same, tm, lo), np.where(same, hi, tm)
+    tm = 0.5 * (lo + hi)
+    return mid + (tm * reach)[:, None] * nrm, ok
+
+
+def _normal_bracket(mem, mid, nrm, reach):
+    """The ray of problem (i) for the boundary point on a segment's normal: from a member on the
+    line towards the boundary crossing nearest the middle; returns (t_in, t_out, direction,
+    origin) of the exact bracket along it, or Nones."""
+    t = np.linspace(-1.0, 1.0, 33) * reach
+    P = mid[None, :] + t[:, None] * nrm[None, :]
+    m = mem.member(P[:, 0], P[:, 1])
+    change = np.flatnonzero(m[1:] != m[:-1])
+    if len(change) == 0:
+        return None, None, None, None
+    j = int(change[np.argmin(np.abs(change + 0.5 - 16))])
+    a, b = (P[j], P[j + 1]) if m[j] else (P[j + 1], P[j])          # a: the member end
+    s = unit(b - a)
+    u0 = a - (b - a)                                               # a little inside, on the line
+    if not mem.member(u0[0:1], u0[1:2])[0]:
+        u0 = a
+    ta, tb = float(np.dot(a - u0, s)), float(np.dot(b - u0, s))
+    for _ in range(12):
+        tm = 0.5 * (ta + tb)
+        pm = u0 + tm * s
+        if mem.member(pm[0:1], pm[1:2])[0]:
+            ta = tm
+        else:
+            tb = tm
+    return ta, tb, s, u0

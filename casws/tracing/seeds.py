@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .placement import bisect_point, place
-from .scan import unit
+from ..geometry import unit
 
 __all__ = ["seed_point", "crossing_groups"]
 

@@ -14,9 +14,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..result import dist_to_polyline, segment_distances, shoelace
+from ..geometry import dist_to_polyline, segment_distances, shoelace
 from .bifurcation import insert_bifurcations
 from .checks import winding_of
+from .options import StopTrace
 from .refine import retrace, runs
 from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
@@ -61,23 +62,31 @@ class Crossings:
 
 
 
-def trace_loops(ctx, follower):
+def trace_loops(ctx, follower, loops):
     """Seed and walk loops until every crossing of the classification lies near a traced loop.
 
     Each loop is walked from a seed on one crossing, its corners inserted, and the
     stretches next to crossings of its own that it leaves unexplained re-traced with a
-    shorter chord; crossings left far from every loop seed the next loop.
+    shorter chord; crossings left far from every loop seed the next loop.  The loops are
+    appended to ``loops`` as they are traced, so that a trace stopped on the way
+    (:class:`.options.StopTrace`) keeps them.  Returns the loops and the crossings.
     """
     cls = ctx.classification
     cr = Crossings(cls)
-    loops = []
     mark = ctx.log.checkpoint()
     for _ in range(ctx.options.max_loops):
         un = cr.unexplained(loops)
         if not un.any():
             break
         k = int(np.flatnonzero(un)[0])
-        loop = _trace_one(ctx, follower, cr, k, loops)
+        try:
+            loop = _trace_one(ctx, follower, cr, k, loops)
+        except StopTrace as exc:
+            part = getattr(exc, "points", None)
+            if part and len(part) >= 2:            # the loop being walked, open
+                loops.append(TraceLoop(part, False, ctx.chord, origin=cr.ins[k].copy()))
+            exc.crossings = cr
+            raise
         if loop is None:
             cr.failed[k] = True
             continue
@@ -148,13 +157,13 @@ def _trace_one(ctx, follower, cr, k, loops):
                     f"{res.reason}")
         return None
     pts = insert_bifurcations(lctx, res.points, closed=res.closed) if len(res.points) >= 3 else res.points
-    loop = TraceLoop(points=pts, closed=res.closed, chord=l)
+    loop = TraceLoop(points=pts, closed=res.closed, chord=l, origin=cr.ins[k].copy())
     if _duplicate(loop, loops, cr.h):
         return None
     if not res.closed:
         ctx.log.add(res.reason)
         return loop
-    loop.points = _refine_loop(lctx, follower, cr, loop.points, loops)
+    _refine_loop(lctx, follower, cr, loop, loops)
     loop.kind = "outer" if shoelace(loop.xy) > 0 else "void"
     return loop
 
@@ -170,13 +179,14 @@ def _duplicate(loop, loops, h):
 
 
 
-def _refine_loop(ctx, follower, cr, pts, loops, rounds=2):
+def _refine_loop(ctx, follower, cr, loop, loops, rounds=2):
     """Re-trace the stretches of a closed loop next to the crossings it leaves unexplained."""
     for _ in range(rounds):
-        xy = np.array([p.u for p in pts])
-        un = np.flatnonzero(cr.unexplained(loops + [TraceLoop(pts, True, ctx.chord)]))
+        pts = loop.points
+        xy = loop.xy
+        un = np.flatnonzero(cr.unexplained(loops + [loop]))
         if len(un) == 0 or len(xy) < 3:
-            return pts
+            return
         # the crossings this loop is responsible for: within two of its chords, in a group of
         # crossings (a boundary loop, at the resolution) that the loop meets
         touched = np.unique(cr.groups[cr.near(xy, True)])
@@ -185,7 +195,7 @@ def _refine_loop(ctx, follower, cr, pts, loops, rounds=2):
         j = d.argmin(axis=1)
         own = (d[np.arange(len(un)), j] <= 2.0 * ctx.chord) & np.isin(cr.groups[un], touched)
         if not own.any():
-            return pts
+            return
         changed = False
         for i0, i1 in reversed(runs(j[own], len(pts))):      # from the last: indices stay valid
             sel = un[own & (j >= i0) & (j < i1)]
@@ -193,12 +203,10 @@ def _refine_loop(ctx, follower, cr, pts, loops, rounds=2):
             def left(cand, sel=sel):
                 return int((~cr.near(np.array([p.u for p in cand]), True, sel)).sum())
 
-            new = retrace(ctx, follower, pts, i0, i1, left)
-            if new is not None:
-                rotated = new[0] is not pts[0]
-                pts, changed = new, True
-                if rotated:                  # the other runs' indices moved: found again next round
+            first = loop.points[0]
+            if retrace(ctx, follower, loop, i0, i1, left):
+                changed = True
+                if loop.points[0] is not first:   # rotated: the other runs' indices moved
                     break
         if not changed:
-            return pts
-    return pts
+            return

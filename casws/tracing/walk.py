@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import segment_gap
+from .options import StopTrace
 from .state import TracePoint
 
 __all__ = ["Follower", "WalkResult", "walk"]
@@ -59,7 +61,11 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
     away = 0.0                   # the farthest the walk has been from its start
     for _ in range(max_steps):
         cur = pts[-1]
-        new, state = follower.step(ctx, cur, state)
+        try:
+            new, state = follower.step(ctx, cur, state)
+        except StopTrace as exc:
+            exc.points = list(pts)         # the partial result keeps the walk so far
+            raise
         if new is None:
             return WalkResult(pts, False, f"no boundary point found after ({cur.u[0]:.6g}, {cur.u[1]:.6g})")
         if known is not None:
@@ -94,31 +100,11 @@ def _closes(pts, new, l, h):
     tip, which a chord cuts off, is dropped).  A walk that passes its start on the other side
     of a neck is a neck's width away from it and goes on."""
     cur = pts[-1].u
-    d = new.u - cur
-    step = float(np.hypot(*d))
+    step = float(np.hypot(*(new.u - cur)))
     if step <= 0.0 or float(np.hypot(*(pts[0].u - cur))) > 2.0 * max(l, step):
         return None
     tol = max(2.0 * h, 0.25 * step)
     for k in range(min(CLOSE_SEGMENTS, len(pts) - 3)):
-        a, b = pts[k].u, pts[k + 1].u
-        if _cross(cur, new.u, a, b) or min(_seg_dist(a, cur, new.u), _seg_dist(new.u, a, b),
-                                           _seg_dist(cur, a, b)) <= tol:
+        if segment_gap(cur, new.u, pts[k].u, pts[k + 1].u) <= tol:
             return k
     return None
-
-
-def _seg_dist(p, a, b) -> float:
-    d = b - a
-    t = min(1.0, max(0.0, float(np.dot(p - a, d)) / max(float(np.dot(d, d)), 1e-300)))
-    return float(np.hypot(*(p - a - t * d)))
-
-
-def _cross(a, b, c, d) -> bool:
-    r, s = b - a, d - c
-    den = r[0] * s[1] - r[1] * s[0]
-    if abs(den) < 1e-300:
-        return False
-    w = c - a
-    t = (w[0] * s[1] - w[1] * s[0]) / den
-    v = (w[0] * r[1] - w[1] * r[0]) / den
-    return 0.0 < t <= 1.0 and 0.0 <= v <= 1.0

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.path import Path as MPath
 
-from ..result import dist_to_polyline, shoelace
+from ..geometry import dist_to_polyline, shoelace
 
-__all__ = ["components"]
+__all__ = ["components", "near_contacts"]
 
 
 def components(ctx, loops):
@@ -44,3 +44,26 @@ def components(ctx, loops):
             best = min(around, key=lambda j: abs(shoelace(loops[j].xy)), default=None)
             lp.component = num[find(best)] if best is not None else -1
     return contacts
+
+
+def near_contacts(cr, loops, cells=3.0):
+    """Limitation notes for components whose boundaries come within ``cells`` classification
+    cells of each other: a contact of no width (two cusps tip to tip) and a gap narrower than
+    the resolution look alike, so the count of components there is the resolution's.  A loop's
+    boundary is every crossing of the groups of crossings it meets (:func:`.seeds.crossing_groups`),
+    where its chords have cut a tip off too."""
+    outer = [lp for lp in loops if lp.kind == "outer" and lp.closed]
+    near = [cr.mid[np.isin(cr.groups, np.unique(cr.groups[cr.near(lp.xy, True)]))] for lp in outer]
+    notes = []
+    for i in range(len(outer)):
+        for j in range(i + 1, len(outer)):
+            a, b = near[i], near[j]
+            if outer[i].component == outer[j].component or not len(a) or not len(b):
+                continue
+            d = np.array([np.hypot(*(b - q).T).min() for q in a])      # point to point: the crossings
+            k = int(np.argmin(d))
+            if d[k] <= cells * cr.h:
+                p = 0.5 * (a[k] + b[int(np.argmin(np.hypot(*(b - a[k]).T)))])
+                notes.append(f"components {outer[i].component} and {outer[j].component} come within the resolution "
+                             f"of each other near ({p[0]:.6g}, {p[1]:.6g}): they may touch there")
+    return notes

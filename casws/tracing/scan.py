@@ -11,26 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["first_switch", "rot", "unit", "angle_ccw"]
-
-
-def rot(v, ang):
-    """v turned counter-clockwise by ``ang`` (scalar or array of angles: (n, 2))."""
-    c, s = np.cos(ang), np.sin(ang)
-    v = np.asarray(v, float)
-    return np.stack([c * v[0] - s * v[1], s * v[0] + c * v[1]], axis=-1)
-
-
-def unit(v):
-    v = np.asarray(v, float)
-    n = float(math.hypot(v[0], v[1]))
-    return v / n if n > 0 else v
-
-
-def angle_ccw(a, b) -> float:
-    """The angle from a to b in the right-hand sense, in [0, 2 pi) (as omega (4.9))."""
-    t = math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
-    return t + 2 * math.pi if t < 0 else t
+__all__ = ["first_switch"]
 
 
 def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.0)):

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..result import dist_to_polyline, segment_distances
+from ..geometry import dist_to_polyline, segment_distances
 from .checks import crossings, lattice_mismatches, segments_off_band
 from .refine import retrace, runs
 from .state import TraceLoop
@@ -69,12 +69,10 @@ def repair(ctx, follower, loops, rounds=4):
                 def score(cand, i=i, lp=lp):
                     trial = loops[:i] + [TraceLoop(cand, True, lp.chord, lp.kind)] + loops[i + 1:]
                     return _badness(ctx, trial, i, tol)
-                new = retrace(lctx, follower, lp.points, i0, i1, score)
-                if new is not None:
-                    rotated = new[0] is not lp.points[0]
-                    lp.points = new
+                first = lp.points[0]
+                if retrace(lctx, follower, lp, i0, i1, score):
                     changed = True
-                    if rotated:
+                    if lp.points[0] is not first:    # rotated: the other runs' indices moved
                         break
         if not changed:
             break
@@ -134,12 +132,12 @@ def merge_slits(ctx, follower, loops):
 
         d_seg = segment_distances(vxy, o.xy, np.roll(o.xy, -1, axis=0)).min(axis=0)
         segs = np.flatnonzero(d_seg <= max(2.0 * o.chord, dist + 2.0 * h))
-        new = None
+        trial = TraceLoop(list(o.points), True, o.chord, o.kind)
         if len(segs):
             i0, i1 = runs(segs, len(o.points))[0]
-            new = retrace(replace(ctx, chord=o.chord), follower, o.points, i0, i1, score)
-        if new is not None and score(new) == 0:
-            o.points = new
+            retrace(replace(ctx, chord=o.chord), follower, trial, i0, i1, score)
+        if score(trial.points) == 0:
+            o.points, o.shortest = trial.points, min(o.shortest, trial.shortest)
         else:
             notes.append(f"a pocket of the outside near ({p[0]:.6g}, {p[1]:.6g}) joins it through a slit "
                          f"narrower than the resolution; it is taken as part of the outside")
