@@ -28,7 +28,7 @@ import numpy as np
 from .nlp import Problem
 
 __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "bifurcation_family",
-           "bifurcation_weights", "nearest_problem", "pi_point_problem",
+           "bifurcation_weights", "nearest_problem", "pi_point_problem", "crossing_family",
            "encode", "decode", "decode_u", "decode_w", "model_constraints"]
 
 TWO_PI = 2.0 * np.pi
@@ -346,3 +346,31 @@ def pi_point_problem(model, active1: tuple, active2: tuple) -> Problem:
         f = f + ca.sumsqr(g[idx])
     return _problem(model, "pi_point", z, ca.SX(0, 1), f, [], {"u": slice(0, 2), "w": slice(2, 4)}, {}, {},
                     {"active1": tuple(active1), "active2": tuple(active2)})
+
+
+@lru_cache(maxsize=None)
+def crossing_family(model) -> Problem:
+    """Least squares for the crossing of two boundary curves at two fixed orientations: the P-I
+    point (4.2.6) of the fixed-orientation classes, whose boundary points each have their own
+    orientation (the worst or best of the range, :mod:`casws.workspaces`).
+
+    ``f = sum_k a_k g_k(u, w_1)^2 + sum_k b_k g_k(u, w_2)^2`` over the constraints without the
+    orientation limits, with weights ``a`` (parameter ``active1``) and ``b`` (``active2``) in
+    {0, 1} and orientations ``w`` (2); decision variables ``[x / L, y / L]``.  One problem
+    serves every pair of active sets, as :func:`bifurcation_family` does.
+    """
+    if not model.has_w:
+        raise ValueError("a crossing at two orientations needs an orientation coordinate")
+    L = model.length_scale
+    z = ca.SX.sym("z", 2)
+    u = L * z
+    wp = ca.SX.sym("w", 2)
+    g1, names, _ = model_constraints(model, u, wp[0:1], True)
+    g2, _, _ = model_constraints(model, u, wp[1:2], True)
+    m = len(names)
+    p = ca.SX.sym("p", 2 * m)
+    f = ca.dot(p[:m], g1 ** 2) + ca.dot(p[m:], g2 ** 2)
+    pindex = {"active1": slice(0, m), "active2": slice(m, 2 * m), "w": slice(2 * m, 2 * m + 2)}
+    pdefault = {"active1": np.zeros(m), "active2": np.zeros(m), "w": np.zeros(2)}
+    return _problem(model, "crossing", z, ca.vertcat(p, wp), f, [], {"u": slice(0, 2)}, pindex, pdefault,
+                    {"family": True, "names": names})

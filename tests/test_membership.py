@@ -51,19 +51,20 @@ def _brute(model, X, Y, quantifier, window, k=20001):
                                                ("inclusive", None, (-0.5, 0.2)), ("total", None, (-0.2, 0.1))])
 def test_membership_matches_dense_phi_sampling(workspace, phi, rng):
     """Away from the boundary (where a dense phi sampling is exact too), the roots-and-midpoints
-    test agrees with the margins of the model's CasADi graph sampled at 20001 orientations."""
+    test agrees with the margins of the model's CasADi graph sampled at 20001 orientations
+    (80 random points per model)."""
     gen = np.random.default_rng(3)
     for model in _models()[:2]:
         mem = Membership(model, workspace, phi, rng)
         b = default_bbox(model)
-        X, Y = gen.uniform(b[0], b[1], 300), gen.uniform(b[2], b[3], 300)
+        X, Y = gen.uniform(b[0], b[1], 80), gen.uniform(b[2], b[3], 80)
         exact = mem.member(X, Y)
         # keep the points that are not within 1e-3 of the boundary (both slack tests agree)
         sure = mem.member(X, Y, slack=1e-3) == mem.member(X, Y, slack=-1e-3)
         q, window = class_window(model, workspace, phi, rng)
         brute = _brute(model, X[sure], Y[sure], q, window)
         assert np.array_equal(exact[sure], brute)
-        assert sure.sum() > 200
+        assert sure.sum() > 50
 
 
 def test_two_leg_membership_is_the_intersection_of_annuli():

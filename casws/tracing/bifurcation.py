@@ -16,7 +16,7 @@ from itertools import combinations
 import numpy as np
 
 from ..problems import bifurcation_weights
-from .pi_points import between, pi_between
+from .pi_points import between, crossing_between, pi_between
 from .placement import on_boundary
 from ..geometry import unit
 from .state import TracePoint
@@ -41,8 +41,8 @@ def insert_bifurcations(ctx, pts, closed=True) -> list:
         nxt = pts[(i + 1) % n].u if closed or i + 1 < n else b.u
         if not (a.pi or b.pi or a.bif or b.bif or set(a.active) == set(b.active) or not (a.active and b.active)):
             corner = _corner(ctx, a, b, prev, nxt)
-            if corner is None and ctx.has_w and not ctx.spec.fixed:
-                corner = pi_between(ctx, a, b, prev, nxt)
+            if corner is None and ctx.has_w:
+                corner = (crossing_between if ctx.spec.fixed else pi_between)(ctx, a, b, prev, nxt)
             if corner is not None:
                 out.append(corner)
         if i < n:

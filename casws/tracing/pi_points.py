@@ -16,12 +16,12 @@ import math
 
 import numpy as np
 
-from ..problems import pi_point_problem
+from ..problems import crossing_family, pi_point_problem
 from .placement import on_boundary
 from ..geometry import unit
 from .state import TracePoint
 
-__all__ = ["pi_between", "pi_solve", "between"]
+__all__ = ["pi_between", "pi_solve", "between", "crossing_between"]
 
 
 def pi_solve(ctx, a: TracePoint, b: TracePoint):
@@ -70,3 +70,35 @@ def pi_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
         return None
     return TracePoint(u=u, w=w1, active=tuple(sorted(set(a.active) | set(b.active))), s1=unit(a.s1 + b.s1),
                       kind="pi")
+
+
+def crossing_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
+    """At a fixed orientation per point (total, inclusive, dextrous), the corner between
+    neighbours at different orientations: where a's curve at a's orientation crosses b's at
+    b's (the P-I point of 4.2.6 with both orientations given), as a :class:`TracePoint`, or
+    None.  Tried for every pair of one constraint of a and one of b."""
+    if not (ctx.has_w and ctx.spec.fixed) or a.w is None or b.w is None or not (a.active and b.active):
+        return None
+    if abs(math.remainder(a.w - b.w, 2 * math.pi)) < 1e-9:
+        return None
+    cp = crossing_family(ctx.model)
+    names = cp.meta["names"]
+    best = None
+    for ca_ in a.active:
+        for cb in b.active:
+            if ca_ not in names or cb not in names:
+                continue
+            w1 = np.array([1.0 if n == ca_ else 0.0 for n in names])
+            w2 = np.array([1.0 if n == cb else 0.0 for n in names])
+            r = ctx.runner.solve(cp, 0.5 * (a.u + b.u) / ctx.L, cp.pack(active1=w1, active2=w2, w=[a.w, b.w]),
+                                 "pi_point")
+            if not r.success or r.f > 1e-14:
+                continue
+            u = np.asarray(r.x, float)[:2] * ctx.L
+            if not between(ctx, u, a.u, b.u, prev, nxt) or not on_boundary(ctx, u):
+                continue
+            d = float(np.hypot(*(u - a.u)) + np.hypot(*(u - b.u)))
+            if best is None or d < best[0]:
+                best = (d, TracePoint(u=u, w=a.w, active=tuple(sorted({ca_, cb})), s1=unit(a.s1 + b.s1),
+                                      kind="pi"))
+    return None if best is None else best[1]
