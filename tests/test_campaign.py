@@ -36,8 +36,10 @@ from casws.model import load_model, model_from_dict  # noqa: E402
 DESIGNS = Path(__file__).resolve().parent / "designs"
 MANIFEST = json.loads((DESIGNS / "designs.json").read_text())
 ENTRIES = {e["name"]: e for e in MANIFEST["designs"]}
-#: Reference grid of the traced designs (nodes per axis, tight box).
-GRID_N = 200
+#: Reference grid of the traced designs (nodes per axis, tight box); CuikSuite's example needs a
+#: finer one, since at 200 nodes the grid does not resolve the neck between its middle lobes.
+GRID_N = {"cuik-planar-parallel": 400}
+GRID_N_DEFAULT = 200
 #: CPU seconds a design's whole trace process may take here (the issue's targets: 2 s median, the
 #: CuikSuite example 5 s), and a wall-clock bound for a loaded machine.
 TRACE_CPU_LIMIT, TRACE_TIMEOUT = 10.0, 60.0
@@ -247,20 +249,7 @@ NAMES = ["cuik-planar-parallel", "rd1-016-legs", "rd1-072-legs", "rd1-045-joints
          "rd1-074-orientation", "rd1-069-joints", "rd1-044-legs", "rd1-071-points", "rd1-018-orientation",
          "rd1-055-points", "rd1-036-legs"]
 #: What today's tracer (chord, LFOPC) gets wrong (scripts/BENCHMARKS.md, the baseline campaign).
-XFAIL = {
-    "cuik-planar-parallel": "CuikSuite's example runs for minutes (278 s, 62,310 sub-problems, then incomplete): "
-                            "the P-I logic loops at the contact of the middle component's two lobes",
-    "rd1-069-joints": "a void with a cusp tip and asymmetric joint limits: 'no boundary found' from two radiating "
-                      "points, 444 feasible samples outside every traced component (incomplete)",
-    "rd1-044-legs": "phantom voids: 'void near (18.07, 1.823) could not be traced' in a workspace without voids "
-                    "(incomplete)",
-    "rd1-071-points": "says complete with the area 0.82% short of the grid's (WRONG)",
-    "rd1-018-orientation": "says complete but a chord cuts the thin wedge tip of the small component: Hausdorff "
-                           "traced->grid about 2% D (WRONG)",
-    "rd1-055-points": "says complete with two P-I points inside the workspace, up to 1e-3 D from its boundary (WRONG)",
-    "rd1-036-legs": "says complete with a bifurcation point 2.4e-4 D inside the workspace: two constraints active "
-                    "at one phi, but another phi has slack there (WRONG)",
-}
+XFAIL = {}           # design -> why it fails (strict xfail); none fail since the classification tracer
 CASES = [pytest.param(n, marks=_xfail(XFAIL[n])) if n in XFAIL else n for n in NAMES]
 
 
@@ -274,6 +263,7 @@ def test_design_against_grid(name, tmp_path):
     e = ENTRIES[name]
     job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
            "phi": None, "phi_range": None}
-    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, tmp_path, cpu_limit=TRACE_CPU_LIMIT)
+    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N.get(name, GRID_N_DEFAULT), tmp_path,
+                           cpu_limit=TRACE_CPU_LIMIT)
     what = row["missing"] if row["verdict"] == "incomplete" else (row["failed"] or [row["note"]])
     assert row["verdict"] == "correct", f"{row['verdict']} after {row['seconds']:.1f} s: {what}"
