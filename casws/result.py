@@ -327,15 +327,18 @@ class Workspace:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(6, 6))
-        try:
-            self.plot(ax)
-            fig.tight_layout()
-            title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area {self.area!r}" + (
-                "" if self.complete else " INCOMPLETE")
-            save_figure(fig, path, dpi=130, metadata={"Title": title})
-        finally:
-            plt.close(fig)
+        # no path simplification: a vector export keeps every boundary point (matplotlib would
+        # merge nearly collinear ones, and repeat a loop's last vertex)
+        with matplotlib.rc_context({"path.simplify": False}):
+            fig, ax = plt.subplots(figsize=(6, 6))
+            try:
+                self.plot(ax)
+                fig.tight_layout()
+                title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
+                        f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
+                save_figure(fig, path, dpi=130, metadata={"Title": title})
+            finally:
+                plt.close(fig)
 
 
 # ------------------------------------------------------------ reading back

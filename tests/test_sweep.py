@@ -87,16 +87,19 @@ def test_failed_designs_are_rows(tmp_path, capsys):
                                                              ("3.5", "10")]
     assert rows[0]["complete"] == "true" and rows[0]["error"] == ""
     assert float(rows[0]["area"]) == pytest.approx(annuli_area(2.25, 3.25, 2.25, 3.75), rel=AREA_RTOL)
-    # B 10 from A: the annuli (outer radii 3.25 and 3.75) do not meet.
-    assert rows[1]["error"].startswith("trace failed:") and "no feasible configuration" in rows[1]["error"]
+    # B 10 from A: the annuli (outer radii 3.25 and 3.75, 3.25 + 3.75 < 10) do not meet: an empty
+    # workspace, which is a complete answer (area 0), not a failure.
+    assert (rows[1]["complete"], float(rows[1]["area"]), rows[1]["components"], rows[1]["error"]) == \
+        ("true", 0.0, "0", "")
+    assert Workspace.from_json(out / "designs" / "design_001.json").stats["empty"] == \
+        "the legs' reaches do not intersect"
     for r in rows[2:]:                                       # l1.min 3.5 > l1.max 3.25
         assert r["error"] == "invalid model: legs[0]: min must be less than max, got min 3.5 >= max 3.25"
-    for r in rows[1:]:
         assert (r["complete"], r["area"], r["components"]) == ("false", "", "")
-    assert sorted(p.name for p in (out / "designs").iterdir()) == ["design_000.json"]
+    assert sorted(p.name for p in (out / "designs").iterdir()) == ["design_000.json", "design_001.json"]
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 4 and all(line.startswith("[casws sweep ") for line in err)
-    assert sum("FAILED" in line for line in err) == 3
+    assert sum("FAILED" in line for line in err) == 2
     assert (out / "sweep.png").exists()
 
 

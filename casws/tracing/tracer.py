@@ -129,6 +129,11 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
         off = sum(len(segments_off_band(cls, lp, cls.h)) for lp in loops)
         if off:
             ctx.log.add(f"{off} boundary segments leave the boundary by more than the resolution")
+        open_ = [lp for lp in loops if not lp.closed]
+        if open_:
+            p = open_[0].xy[0]
+            ctx.log.add(f"{len(open_)} loops did not close within their step budget (K_max = {ctx.options.k_max}), "
+                        f"the first from near ({p[0]:.6g}, {p[1]:.6g})")
         pairs = crossings(loops)
         if pairs:
             i, a, _, _ = pairs[0]
