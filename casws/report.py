@@ -75,7 +75,10 @@ def _compare(model, ws, ref, sec) -> dict:
     """One report row: a traced workspace against the grid result ``ref`` of the same class."""
     ref_loops = [(np.asarray(lp["points"]), lp["closed"]) for lp in ref.loops]
     loops = [(lp.xy, lp.closed) for lp in ws.loops]
-    step = 0.002 * max(ws.diameter, 1e-12)
+    # the larger of the two extents: a stopped trace may have only a few points close together
+    ref_pts = np.vstack([xy for xy, _ in ref_loops]) if ref_loops else np.zeros((0, 2))
+    ref_diam = float(np.hypot(*np.ptp(ref_pts, axis=0))) if len(ref_pts) >= 2 else 0.0
+    step = 0.002 * max(ws.diameter, ref_diam, 1e-12)
     h_tr = directed_hausdorff(_densify(loops, step), ref_loops) if loops else float("inf")
     h_ref = directed_hausdorff(_densify(ref_loops, step), loops) if loops else float("inf")
     if not loops and not ref_loops:
@@ -89,7 +92,8 @@ def _compare(model, ws, ref, sec) -> dict:
             "seconds": sec, "complete": ws.complete, "missing": ws.missing,
             "hausdorff_traced_to_grid": h_tr, "hausdorff_grid_to_traced": h_ref,
             "diameter": ws.diameter, "empty": ws.stats.get("empty"),
-            "grid_area": ref.area, "grid_components": ref.n_components, "grid_voids": ref.n_voids}
+            "grid_area": ref.area, "grid_components": ref.n_components, "grid_voids": ref.n_voids,
+            **({"stopped": ws.stats["stopped"]} if ws.stats.get("stopped") else {})}
 
 
 def class_choice(model):
@@ -119,10 +123,11 @@ def class_grid_n(grid_n: int) -> int:
     return max(100, int(grid_n) // 2)
 
 
-def class_rows(path, grid_n: int = 300, fig_dir=None):
+def class_rows(path, grid_n: int = 300, fig_dir=None, trace_options=None):
     """The constant, inclusive, total and dextrous classes of one model, traced by the chord method
     with LFOPC against the grid of each class (:func:`class_grid_n` nodes per axis); [] for a model
-    without orientation (every class is its maximal workspace)."""
+    without orientation (every class is its maximal workspace).  ``trace_options``: further
+    keyword arguments of every trace (``time_limit``, ``cancel``)."""
     from .grid import grid_workspace
     from .model import load_model
     from .tracing import trace_workspace
@@ -136,7 +141,7 @@ def class_rows(path, grid_n: int = 300, fig_dir=None):
         ref = grid_workspace(model, n=class_grid_n(grid_n), bbox="tight", bisections=CLASS_BISECTIONS,
                              workspace=kind, **kw)
         t = time.perf_counter()
-        ws = trace_workspace(model, method="chord", solver="lfopc", workspace=kind, **kw)
+        ws = trace_workspace(model, method="chord", solver="lfopc", workspace=kind, **kw, **(trace_options or {}))
         row = _compare(model, ws, ref, time.perf_counter() - t)
         row["title"] = ws.workspace_title
         rows.append(row)
@@ -146,8 +151,9 @@ def class_rows(path, grid_n: int = 300, fig_dir=None):
     return rows
 
 
-def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
-    """Trace one model every way and compare with the grid; returns (rows, grid summary)."""
+def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None, trace_options=None):
+    """Trace one model every way and compare with the grid; returns (rows, grid summary).
+    ``trace_options``: further keyword arguments of every trace (``time_limit``, ``cancel``)."""
     from .grid import grid_workspace
     from .model import load_model
     from .tracing import trace_workspace
@@ -158,7 +164,7 @@ def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
     rows = []
     for method, solver in runs:
         t = time.perf_counter()
-        ws = trace_workspace(model, method=method, solver=solver)
+        ws = trace_workspace(model, method=method, solver=solver, **(trace_options or {}))
         rows.append(_compare(model, ws, ref, time.perf_counter() - t))
         if fig_dir is not None and method == "chord" and solver == "lfopc":
             ws.save_plot(Path(fig_dir) / f"{Path(path).stem}.png")
@@ -167,10 +173,10 @@ def model_rows(path, grid_n: int = 300, runs=RUNS, fig_dir=None):
     return rows, grid
 
 
-def _model_entry(path, grid_n, classes, fig_dir):
+def _model_entry(path, grid_n, classes, fig_dir, trace_options=None):
     """Everything the report says of one model (run in a worker process)."""
-    rows, grid = model_rows(path, grid_n, fig_dir=fig_dir)
-    return rows, grid, (class_rows(path, grid_n, fig_dir=fig_dir) if classes else [])
+    rows, grid = model_rows(path, grid_n, fig_dir=fig_dir, trace_options=trace_options)
+    return rows, grid, (class_rows(path, grid_n, fig_dir=fig_dir, trace_options=trace_options) if classes else [])
 
 
 def previous_seconds(out) -> dict:
@@ -216,81 +222,118 @@ def _cost_order(paths, prev):
     return sorted(range(len(paths)), key=cost)
 
 
-def _entries(paths, grid_n, classes, fig_dir, workers, prev):
+def _entries(paths, grid_n, classes, fig_dir, workers, prev, trace_options=None, cancel=None):
     """Yield ``(index, (rows, grid, classes))`` per model as they finish, on ``workers``
-    local processes (1: in this process).  Models are independent, so they run in parallel."""
+    local processes (1: in this process).  Models are independent, so they run in parallel.
+    Once ``cancel`` is set, the models not started are left out."""
     if workers <= 1 or len(paths) <= 1:
         for k, path in enumerate(paths):
-            yield k, _model_entry(path, grid_n, classes, fig_dir)
+            if cancel is not None and cancel.is_set():
+                return
+            yield k, _model_entry(path, grid_n, classes, fig_dir, trace_options)
         return
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from .interrupt import ignore_interrupts
     order = _cost_order(paths, prev)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futs = {pool.submit(_model_entry, paths[k], grid_n, classes, fig_dir): k for k in order}
-        for fut in as_completed(futs):
-            yield futs[fut], fut.result()
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=ignore_interrupts) as pool:
+        futs = {pool.submit(_model_entry, paths[k], grid_n, classes, fig_dir, trace_options): k for k in order}
+        pending = set(futs)
+        while pending:
+            finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                if not fut.cancelled():
+                    yield futs[fut], fut.result()
+            if cancel is not None and cancel.is_set():
+                for fut in pending:
+                    fut.cancel()              # not started: left out; running traces stop by the flag
+
+
+def _parser():
+    ap = ArgumentParser(prog="python -m casws.report", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="report", metavar="DIR", help="output folder (default ./report)")
+    ap.add_argument("--models", nargs="*", metavar="STEM", help="model file stems (default: all in models/)")
+    ap.add_argument("--grid", type=int, default=300, metavar="N", help="grid nodes per axis of the reference")
+    ap.add_argument("--no-classes", action="store_true",
+                    help="leave out the constant, inclusive, total and dextrous workspaces")
+    ap.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="models traced in parallel on N local processes (default: the number of CPUs)")
+    ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                    help="stop each trace after SECONDS of wall time (its row then says it is incomplete)")
+    return ap
 
 
 def main(argv=None) -> int:
-    """Command-line entry point."""
+    """Command-line entry point; 0 when written, 2 on bad input, 130 / 143 when interrupted
+    (``report.incomplete.md`` and ``.json`` then hold the models finished)."""
     with one_line_warnings():
-        ap = ArgumentParser(prog="python -m casws.report", description=__doc__.splitlines()[0])
-        ap.add_argument("--out", default="report", metavar="DIR", help="output folder (default ./report)")
-        ap.add_argument("--models", nargs="*", metavar="STEM", help="model file stems (default: all in models/)")
-        ap.add_argument("--grid", type=int, default=300, metavar="N", help="grid nodes per axis of the reference")
-        ap.add_argument("--no-classes", action="store_true",
-                        help="leave out the constant, inclusive, total and dextrous workspaces")
-        ap.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="models traced in parallel on N local processes (default: the number of CPUs)")
-        args = ap.parse_args(argv)
+        args = _parser().parse_args(argv)
         if args.workers is not None and args.workers < 1:
             return cli_error(f"--workers: must be a positive integer, got {args.workers}")
+        from .interrupt import Interrupt, shared_flag
+        from .model import load_model
+        from .trace import check_time_limit
         stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        lines = ["# casws report", "",
-                 f"Every model traced by the chord and the modified ray method with LFOPC and IPOPT, against "
-                 f"the grid reference ({args.grid} x {args.grid}, exact membership). Area difference relative "
-                 "to the grid's; Hausdorff distances traced->grid and grid->traced relative to the diameter.", ""]
         paths = [ROOT / "models" / f"{stem}.yaml" if not stem.endswith(".yaml") else Path(stem) for stem in stems]
-        from .model import load_model
         try:                     # bad input before any work, one line
+            check_time_limit(args.time_limit)
             for path in paths:
                 load_model(path)
             prev = previous_seconds(out)
-        except ModelError as exc:
+        except (ModelError, ValueError) as exc:
             return cli_error(exc)
+        out.mkdir(parents=True, exist_ok=True)
         workers = args.workers or min(os.cpu_count() or 1, len(paths))
         t0 = time.perf_counter()
         done = {}
-        for k, entry in _entries(paths, args.grid, not args.no_classes, out, workers, prev):
-            done[k] = entry
-            print(f"[{len(done)}/{len(stems)}] {stems[k]} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr,
-                  flush=True)
-        doc = []
-        for k, (stem, path) in enumerate(zip(stems, paths)):
-            rows, grid, classes = done[k]
-            doc.append({"model": stem, "grid": grid, "runs": rows, "classes": classes})
-            lines += [f"## {stem}", "", f"![{stem}]({Path(path).stem}.png)", "",
-                      f"Grid: area {grid['area']:.6g}, {grid['components']} components, {grid['voids']} voids "
-                      f"({grid['seconds']:.2f} s).", "",
-                      "| method | solver | area | diff | comp. | voids | bif. | P-I | sub-problems | failed "
-                      "| seconds | H tr->grid | H grid->tr | complete |",
-                      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-            for r in rows:
-                d = max(r["diameter"], 1e-300)
-                lines.append(f"| {r['method']} | {r['solver']} | {r['area']:.6g} | {r['area_diff_rel']:+.2e} | "
-                             f"{r['components']} | {r['voids']} | {r['bifurcation_points']} | {r['pi_points']} | "
-                             f"{r['subproblems']} | {r['failed']} | {r['seconds']:.2f} | "
-                             f"{r['hausdorff_traced_to_grid'] / d:.2e} | {r['hausdorff_grid_to_traced'] / d:.2e} | "
-                             f"{'yes' if r['complete'] else 'NO: ' + '; '.join(r['missing'])[:120]} |")
-            lines.append("")
-            lines += _class_lines(classes)
-        write_text(out / "report.md", "\n".join(lines) + "\n")
-        write_json(out / "report.json", doc)
-        print(f"wrote {out / 'report.md'} ({len(stems)} models, {time.perf_counter() - t0:.0f} s)")
-        return 0
+        with Interrupt() as stop, shared_flag(stop.flag if workers > 1 else None) as flag:
+            opts = {"cancel": flag or stop.flag, **({} if args.time_limit is None else {"time_limit": args.time_limit})}
+            for k, entry in _entries(paths, args.grid, not args.no_classes, out, workers, prev, opts, flag or stop.flag):
+                done[k] = entry
+                print(f"[{len(done)}/{len(stems)}] {stems[k]} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr,
+                      flush=True)
+        md = _write_report(out, stems, paths, done, args.grid, stopped=stop.status is not None)
+        print(f"wrote {md} ({len(done)} of {len(stems)} models, {time.perf_counter() - t0:.0f} s)")
+        return 0 if stop.status is None else stop.status
+
+
+def _write_report(out, stems, paths, done, grid_n, stopped=False) -> Path:
+    """report.md and report.json of the models in ``done``; ``report.incomplete.*`` when ``stopped``
+    (interrupted: some models missing, some traces stopped).  Returns the .md path."""
+    lines = ["# casws report" + (" (INCOMPLETE: interrupted)" if stopped else ""), "",
+             f"Every model traced by the chord and the modified ray method with LFOPC and IPOPT, against "
+             f"the grid reference ({grid_n} x {grid_n}, exact membership). Area difference relative "
+             "to the grid's; Hausdorff distances traced->grid and grid->traced relative to the diameter.", ""]
+    if stopped:
+        missing = [stem for k, stem in enumerate(stems) if k not in done]
+        lines += [f"Interrupted: {len(done)} of {len(stems)} models; not run: {', '.join(missing) or 'none'}.", ""]
+    doc = []
+    for k, (stem, path) in enumerate(zip(stems, paths)):
+        if k not in done:
+            continue
+        rows, grid, classes = done[k]
+        doc.append({"model": stem, "grid": grid, "runs": rows, "classes": classes})
+        lines += [f"## {stem}", "", f"![{stem}]({Path(path).stem}.png)", "",
+                  f"Grid: area {grid['area']:.6g}, {grid['components']} components, {grid['voids']} voids "
+                  f"({grid['seconds']:.2f} s).", "",
+                  "| method | solver | area | diff | comp. | voids | bif. | P-I | sub-problems | failed "
+                  "| seconds | H tr->grid | H grid->tr | complete |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            d = max(r["diameter"], 1e-300)
+            lines.append(f"| {r['method']} | {r['solver']} | {r['area']:.6g} | {r['area_diff_rel']:+.2e} | "
+                         f"{r['components']} | {r['voids']} | {r['bifurcation_points']} | {r['pi_points']} | "
+                         f"{r['subproblems']} | {r['failed']} | {r['seconds']:.2f} | "
+                         f"{r['hausdorff_traced_to_grid'] / d:.2e} | {r['hausdorff_grid_to_traced'] / d:.2e} | "
+                         f"{'yes' if r['complete'] else 'NO: ' + '; '.join(r['missing'])[:120]} |")
+        lines.append("")
+        lines += _class_lines(classes)
+    name = "report.incomplete" if stopped else "report"
+    write_text(out / f"{name}.md", "\n".join(lines) + "\n")
+    write_json(out / f"{name}.json", doc)
+    return out / f"{name}.md"
 
 
 def _class_lines(classes) -> list:

@@ -142,6 +142,8 @@ class Sweep:
     results : list of dict or None
         The ``casws.result/1`` document of each design (None when it failed
         before a result existed).
+    stopped : str or None
+        ``"interrupted"`` when the sweep was stopped (``run_sweep(cancel=...)``).
     options : dict
         ``phi``, ``phi_range`` and the trace options forwarded.
     """
@@ -155,6 +157,7 @@ class Sweep:
     rows: list = field(default_factory=list)
     results: list = field(default_factory=list)
     options: dict = field(default_factory=dict)
+    stopped: str | None = None
 
     @property
     def complete(self) -> bool:
@@ -188,6 +191,7 @@ class Sweep:
         """The ``casws.sweep/1`` document (the designs' results are in their own files)."""
         return {"schema": SCHEMA, "model": self.model, "source": self.source, "method": self.method,
                 "solver": self.solver, "workspace": self.workspace, "complete": self.complete,
+                **({} if self.stopped is None else {"stopped": self.stopped}),
                 "options": self.options,
                 "vary": [{"key": v.key, "path": list(v.path), "nominal": v.nominal, "values": list(v.values),
                           "labels": list(v.labels)} for v in self.varies],
@@ -326,23 +330,37 @@ def _cpu_count() -> int:
         return os.cpu_count() or 1
 
 
-def _map_local(specs, workers, done):
-    """Run the specs on ``workers`` local processes (in this process when 1); call ``done(spec, out)``."""
+_NOT_RUN = {"row": {"error": "not run: interrupted"}, "result": None}
+
+
+def _map_local(specs, workers, done, cancel=None):
+    """Run the specs on ``workers`` local processes (in this process when 1); call ``done(spec, out)``.
+    Once ``cancel`` is set, the designs not started are not run (their rows say so)."""
     if workers == 1:
         for spec in specs:
-            done(spec, _run_design(spec))
+            done(spec, _NOT_RUN if cancel is not None and cancel.is_set() else _run_design(spec))
         return
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import CancelledError, FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from .interrupt import ignore_interrupts
     # spawn: fresh interpreters, nothing inherited from a caller that may hold threads or compiled state.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=ignore_interrupts) as pool:
         futures = {pool.submit(_run_design, spec): spec for spec in specs}
-        for fut in as_completed(futures):
-            try:
-                out = fut.result()
-            except Exception as exc:  # the worker process died (BrokenProcessPool) or the result did not pickle
-                out = {"row": {"error": f"worker failed: {type(exc).__name__}: {exc}"}, "result": None}
-            done(futures[fut], out)
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                try:
+                    out = fut.result()
+                except CancelledError:
+                    out = _NOT_RUN
+                except Exception as exc:  # the worker process died (BrokenProcessPool) or the result did not pickle
+                    out = {"row": {"error": f"worker failed: {type(exc).__name__}: {exc}"}, "result": None}
+                done(futures[fut], out)
+            if cancel is not None and cancel.is_set():
+                for fut in pending:
+                    fut.cancel()              # not started yet: never started; running ones stop by the flag
 
 
 def _map_dask(specs, address, workers, done):
@@ -390,7 +408,7 @@ def _progress_fn(progress):
 
 
 def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal", phi=None, phi_range=None,
-              workers=None, dask=None, out=None, progress=False, **options) -> Sweep:
+              workers=None, dask=None, out=None, progress=False, cancel=None, **options) -> Sweep:
     """Trace every combination of the varied values.
 
     Parameters
@@ -414,8 +432,13 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         Write the files of :meth:`Sweep.save` there.
     progress : bool or callable
         One line per finished design (stderr, or to the callable).
+    cancel : object with ``is_set()``, optional
+        Once set (:class:`casws.interrupt.Interrupt`), the designs being traced stop at their next
+        sub-problem with their partial results, and those not started are not run;
+        ``Sweep.stopped`` is then ``"interrupted"``.
     **options
-        Further keyword arguments of trace_workspace (``chord_length``, ``resolution``, ...).
+        Further keyword arguments of trace_workspace (``chord_length``, ``resolution``,
+        ``time_limit`` per design, ...).
 
     Returns
     -------
@@ -508,10 +531,18 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         record(spec["index"], res["row"], res["result"])
 
     if specs:
-        if dask is not None:
-            _map_dask(specs, dask, n, done)
-        else:
-            _map_local(specs, n, done)
+        from .interrupt import shared_flag
+        with shared_flag(cancel if (dask is not None or n > 1) else None) as flag:
+            flag = cancel if flag is None else flag
+            if flag is not None:
+                for spec in specs:
+                    spec["trace"] = {**spec["trace"], "cancel": flag}
+            if dask is not None:
+                _map_dask(specs, dask, n, done)
+            else:
+                _map_local(specs, n, done, flag)
+    if cancel is not None and cancel.is_set():
+        sweep.stopped = "interrupted"
     if out is not None:
         sweep.save(out)
     return sweep
@@ -538,6 +569,9 @@ def _parser():
                     help="run the designs on a dask.distributed scheduler at ADDRESS (tcp://host:8786), or on a "
                          "LocalCluster started here for 'local'; needs the dask extra")
     ap.add_argument("--out", default="sweep", metavar="DIR", help="output folder (default ./sweep)")
+    ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                    help="stop each design's trace after SECONDS of wall time (its row and result then say "
+                         "what is missing)")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr and no summary")
     return ap
 
@@ -557,12 +591,26 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     if args.chord_length is not None and not args.chord_length > 0:
         return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
+    from .interrupt import Interrupt
+    from .trace import check_time_limit
     try:
-        sweep = run_sweep(args.model, args.vary, method=args.method, solver=args.solver, workspace=workspace,
-                          phi=phi, phi_range=phi_range, workers=args.workers, dask=args.dask, out=args.out,
-                          progress=not args.quiet, chord_length=args.chord_length)
-    except (ModelError, SweepError) as exc:
+        check_time_limit(args.time_limit)
+    except ValueError as exc:
         return cli_error(exc)
+    limits = {} if args.time_limit is None else {"time_limit": args.time_limit}
+    with Interrupt(quiet=args.quiet) as stop:
+        try:
+            sweep = run_sweep(args.model, args.vary, method=args.method, solver=args.solver, workspace=workspace,
+                              phi=phi, phi_range=phi_range, workers=args.workers, dask=args.dask, out=args.out,
+                              progress=not args.quiet, cancel=stop.flag, chord_length=args.chord_length,
+                              **limits)
+        except (ModelError, SweepError) as exc:
+            return cli_error(exc)
+    if stop.status is not None:
+        n = len(sweep.rows)
+        print(f"casws: interrupted: {n - sweep.n_failed} of {n} designs complete; "
+              f"{Path(args.out) / 'sweep.json'} says \"complete\": false", file=sys.stderr)
+        return stop.status
     if not args.quiet:
         n = len(sweep.rows)
         print(f"{n} designs: {n - sweep.n_failed} complete, {sweep.n_failed} failed or incomplete")

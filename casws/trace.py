@@ -14,6 +14,7 @@ from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .export import check_export_path, export
+from .interrupt import Interrupt
 from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"
@@ -47,8 +48,17 @@ def _parser():
                     help="also compute the exact area gradient dA/dKEY for these design parameters (keys of "
                          "casws.sweep: l1.max, xi1.min, phi.max, base.E.x, triangle.r1, ...), written to the JSON "
                          "as \"gradient\"; chord and ray methods")
+    ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                    help="stop the trace after SECONDS of wall time and write what was traced to "
+                         "<out>.incomplete.json (exit status 1); chord and ray methods")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr and no summary")
     return ap
+
+
+def check_time_limit(seconds) -> None:
+    """Raise ValueError unless ``seconds`` (``--time-limit``) is None or a positive finite number."""
+    if seconds is not None and not 0 < seconds < float("inf"):
+        raise ValueError(f"--time-limit: must be a positive number of seconds, got {seconds}")
 
 
 def main(argv=None) -> int:
@@ -69,6 +79,9 @@ def _main(argv=None) -> int:
         return cli_error(f"--resolution: must be in [1e-5, 0.1], got {args.resolution}")
     try:
         workspace, phi, phi_range = class_arguments(args)
+        check_time_limit(args.time_limit)
+        if args.time_limit is not None and args.method == "grid":
+            raise ValueError("--time-limit: for the chord and ray methods (the grid is not stopped part way)")
     except ValueError as exc:
         return cli_error(exc)
     design = None
@@ -87,19 +100,28 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
         return cli_error(f"--grid: must be at least 3, got {args.grid}")
-    try:
-        if args.method == "grid":
-            from .grid import grid_workspace
-            ws = grid_workspace(model, n=args.grid, bbox="tight", workspace=workspace, phi=phi,
-                                phi_range=phi_range).to_workspace(model)
-        else:
-            extra = {} if args.resolution is None else {"resolution": args.resolution}
-            ws = trace_workspace(model, method=args.method, solver=args.solver, workspace=workspace, phi=phi,
-                                 phi_range=phi_range, chord_length=args.chord_length, progress=not args.quiet,
-                                 **extra)
-    except TraceError as exc:
-        print(f"casws: trace failed: {exc}", file=sys.stderr)
-        return 1
+    with Interrupt(quiet=args.quiet) as stop:
+        try:
+            if args.method == "grid":
+                from .grid import grid_workspace
+                ws = grid_workspace(model, n=args.grid, bbox="tight", workspace=workspace, phi=phi,
+                                    phi_range=phi_range).to_workspace(model)
+            else:
+                extra = {} if args.time_limit is None else {"time_limit": args.time_limit}
+                if args.resolution is not None:
+                    extra["resolution"] = args.resolution
+                ws = trace_workspace(model, method=args.method, solver=args.solver, workspace=workspace, phi=phi,
+                                     phi_range=phi_range, chord_length=args.chord_length,
+                                     progress=not args.quiet, cancel=stop.flag, **extra)
+        except TraceError as exc:
+            print(f"casws: trace failed: {exc}", file=sys.stderr)
+            return stop.status or 1
+        status = _write(args, ws, design, exports)
+    return status if stop.status is None else stop.status      # 130 (SIGINT), 143 (SIGTERM)
+
+
+def _write(args, ws, design, exports) -> int:
+    """Write the result (complete: --out, --plot, the exports; else the partial result); the status."""
     if design is not None and ws.complete:
         from .gradient import GradientError
         try:

@@ -169,9 +169,9 @@ def test_no_process_left_after_runs_that_end_each_way(env, tmp_path):
         "sigkill": py + ["-m", "casws", "trace", str(MODELS / "haug_standard.yaml"), "--method", "ray", "--quiet",
                          "--out", str(tmp_path / "c.json"), "--plot", str(tmp_path / "c.png")],
         "report": py + ["-m", "casws", "report", "--models", "two_leg_L1", "two_leg_L3", "--no-classes",
-                        "--grid", "40", "--workers", "2", "--out", str(tmp_path / "report")],
+                        "--grid", "40", "--workers", "2", "--time-limit", "1", "--out", str(tmp_path / "report")],
         "sweep": py + ["-m", "casws", "sweep", model, "--vary", "l1.max=0,+10%", "--workers", "2", "--quiet",
-                       "--out", str(tmp_path / "sweep")],
+                       "--time-limit", "1", "--out", str(tmp_path / "sweep")],
     }
     procs = {k: subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                  text=True) for k, cmd in runs.items()}
@@ -184,10 +184,11 @@ def test_no_process_left_after_runs_that_end_each_way(env, tmp_path):
         for p in procs.values():
             if p.poll() is None:
                 p.kill()
-    assert status["normal"] == 0 and status["report"] == 0 and status["sweep"] == 0, {
+    assert status["normal"] == 0 and status["report"] == 0 and status["sweep"] in (0, 1), {
         k: procs[k].stderr.read()[-500:] for k in ("normal", "report", "sweep")}
     assert status["exception"] == 1 and "RuntimeError: boom" in procs["exception"].stderr.read()
-    assert status["sigkill"] == -signal.SIGKILL and status["sigterm"] in (-signal.SIGTERM, 143)
+    assert status["sigkill"] == -signal.SIGKILL and status["sigterm"] == 143
     waited = wait_none_left(cache, 60)
     assert waited < 60
     assert not Path(tmp_path / "c.json").exists() and not Path(tmp_path / "b.json").exists()
+    assert json.loads((tmp_path / "b.incomplete.json").read_text())["stats"]["stopped"] == "interrupted"
