@@ -20,6 +20,8 @@ from casws import report, sweep
 from conftest import MODELS, validate_document
 
 HAUG = str(MODELS / "haug_standard.yaml")
+#: A short chord makes the trace long enough (about 20 s, 1,500 sub-problems) to be interrupted.
+SLOW = ["--chord-length", "0.002"]
 
 
 class After:
@@ -69,7 +71,7 @@ def test_time_limit():
     assert time.perf_counter() - t < 60                             # a hang guard, not a timing
 
 
-def _run_until(cmd, tmp_path, text="component 0"):
+def _run_until(cmd, tmp_path, text="classified:"):
     p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     err = []
     for line in p.stderr:                                           # progress on stderr: tracing has started
@@ -81,7 +83,7 @@ def _run_until(cmd, tmp_path, text="component 0"):
 
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_writes_the_partial_result(sig, status, tmp_path):
-    p, err = _run_until([sys.executable, "-m", "casws", "trace", HAUG, "--method", "ray", "--out", "ws.json",
+    p, err = _run_until([sys.executable, "-m", "casws", "trace", HAUG, "--method", "ray", *SLOW, "--out", "ws.json",
                          "--plot", "ws.png", "--export", "ws.csv"], tmp_path)
     p.send_signal(sig)
     out, rest = p.communicate(timeout=120)
@@ -98,7 +100,7 @@ def test_signal_writes_the_partial_result(sig, status, tmp_path):
 
 
 def test_second_ctrl_c_exits_at_once(tmp_path):
-    p, _ = _run_until([sys.executable, "-m", "casws", "trace", HAUG, "--method", "ray", "--out", "ws.json",
+    p, _ = _run_until([sys.executable, "-m", "casws", "trace", HAUG, "--method", "ray", *SLOW, "--out", "ws.json",
                        "--plot", "ws.png"], tmp_path)
     p.send_signal(signal.SIGINT)
     p.send_signal(signal.SIGINT)
@@ -109,8 +111,8 @@ def test_second_ctrl_c_exits_at_once(tmp_path):
 
 def test_trace_cli_time_limit(tmp_path, capsys):
     from casws import trace
-    rc = trace.main([HAUG, "--time-limit", "1", "--out", str(tmp_path / "w.json"), "--plot", str(tmp_path / "w.png"),
-                     "--quiet"])
+    rc = trace.main([HAUG, *SLOW, "--time-limit", "1", "--out", str(tmp_path / "w.json"),
+                     "--plot", str(tmp_path / "w.png"), "--quiet"])
     assert rc == 1
     assert "stopped: time limit of 1 s reached" in capsys.readouterr().err
     assert json.loads((tmp_path / "w.incomplete.json").read_text())["stats"]["stopped"] == "time_limit"
