@@ -325,20 +325,16 @@ class Workspace:
         """Plot to an image file, atomically: PNG, or SVG and PDF as vector graphics (the format
         by the extension).  The file's metadata title gives the area in full precision."""
         import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure        # not pyplot: no GUI backend, half the import time
         # no path simplification: a vector export keeps every boundary point (matplotlib would
         # merge nearly collinear ones, and repeat a loop's last vertex)
         with matplotlib.rc_context({"path.simplify": False}):
-            fig, ax = plt.subplots(figsize=(6, 6))
-            try:
-                self.plot(ax)
-                fig.tight_layout()
-                title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
-                        f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
-                save_figure(fig, path, dpi=130, metadata={"Title": title})
-            finally:
-                plt.close(fig)
+            fig = Figure(figsize=(6, 6))
+            self.plot(fig.subplots())
+            fig.tight_layout()
+            title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
+                    f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
+            save_figure(fig, path, dpi=130, metadata={"Title": title})
 
 
 # ------------------------------------------------------------ reading back

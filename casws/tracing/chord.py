@@ -67,7 +67,7 @@ class ChordFollower(Follower):
         def in_bracket(u):
             om = angle_ccw(s1p, u - cur.u)
             om = om - 2 * math.pi if om > math.pi else om      # just before s1': slightly negative
-            slack = (tb - ta) + 1e-7 * ctx.L / l                 # the bracket, and the solver's tolerance
+            slack = (tb - ta) + ctx.eps / l                 # the bracket, and the solver's tolerance
             return -slack <= om <= (tb - ta) + slack
 
         u_out = path(np.array([ta]))[0]

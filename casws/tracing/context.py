@@ -94,6 +94,15 @@ class TraceContext:
         return self.model.has_w
 
     @property
+    def eps(self) -> float:
+        """The accuracy a placed point is held to: 1e-7 of the larger of L and the diameter of
+        the classification's box (a design whose length scale is small beside its workspace
+        has boundary points that the solver places to about 1e-7 L only where the boundary
+        is an envelope over phi, which converges to second order)."""
+        d = 0.0 if self.classification is None else float(self.classification.diameter)
+        return 1e-7 * max(self.L, d)
+
+    @property
     def h(self) -> float:
         """The classification's finest cell (the resolution)."""
         return self.classification.h

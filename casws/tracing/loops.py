@@ -158,6 +158,7 @@ def _trace_one(ctx, follower, cr, k, loops):
         return None
     pts = insert_bifurcations(lctx, res.points, closed=res.closed) if len(res.points) >= 3 else res.points
     loop = TraceLoop(points=pts, closed=res.closed, chord=l, origin=cr.ins[k].copy())
+    loop.shortest = min(loop.shortest, res.shortest)
     if _duplicate(loop, loops, cr.h):
         return None
     if not res.closed:

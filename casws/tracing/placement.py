@@ -12,7 +12,8 @@ __all__ = ["place", "bisect_point", "on_boundary"]
 def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev=None):
     """Solve ``problem`` from ``u_in``, the member end of an exact bracket, and check that its
     solution is the bracketed point (``bracket_ok``: within the bracket, which the exact
-    membership found; the solver's success says it is feasible).
+    membership found; the solver's success says it is feasible) and a boundary point
+    (:func:`on_boundary`: a local solution on a constraint curve inside the workspace is not).
 
     Parameters
     ----------
@@ -49,8 +50,10 @@ def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev
         if not r.success:
             continue
         u = problem.decode_u(r.x)
-        if not bracket_ok(u):
-            ctx.runner.n_fail += 1           # converged elsewhere: a failure of this sub-problem
+        if not bracket_ok(u) or not on_boundary(ctx, u):
+            # converged elsewhere, or to a local solution inside the workspace (a constraint
+            # curve that another orientation passes): a failure of this sub-problem
+            ctx.runner.n_fail += 1
             continue
         return ctx.point_of(problem, r, s1_new_fn(u), w_fixed=w0, kind=kind)
     return None
@@ -77,12 +80,14 @@ _RING = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.p
 
 
 def on_boundary(ctx, u, radius=None) -> bool:
-    """Whether u is a boundary point within ``radius`` (default 1e-7 L): a member within the
-    solver's tolerance, with a non-member on the circle of that radius about it (a least
-    squares can put a corner where its equations hold inside the workspace)."""
-    r = 1e-7 * ctx.L if radius is None else radius
+    """Whether u is a boundary point within ``radius`` (default 5 ``ctx.eps``, the solvers'
+    accuracy on an envelope over phi): a member within ``ctx.eps``, with a non-member on the
+    circle of that radius about it (a least squares can put a corner where its equations
+    hold inside the workspace, an NLP a point on a constraint curve that another orientation
+    passes)."""
+    r = 5.0 * ctx.eps if radius is None else radius
     mem = ctx.membership
-    if not mem.member(u[0:1], u[1:2], slack=1e-7 * ctx.L)[0]:
+    if not mem.member(u[0:1], u[1:2], slack=ctx.eps)[0]:
         return False
     ring = u[None, :] + r * _RING
     return not bool(mem.member(ring[:, 0], ring[:, 1]).all())

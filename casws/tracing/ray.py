@@ -91,7 +91,7 @@ class RayFollower(Follower):
 
         def on_ray(u):
             t = float(np.dot(u - u0, s))
-            slack = (t_out - t_in) + 1e-7 * ctx.L            # the bracket, and the solver's tolerance
+            slack = (t_out - t_in) + ctx.eps            # the bracket, and the solver's tolerance
             return t_in - slack <= t <= t_out + slack
 
         prob = ctx.problems.ray

@@ -10,7 +10,7 @@ first that explains the crossings is spliced in.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -47,7 +47,11 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
 
     old = score(pts)
     best = None
-    span = float(np.hypot(*(b.u - a.u)))
+    # the walk may be longer than the stretch it replaces (a tip the chords cut off), but
+    # not by much: three times its length, or the walk has gone the wrong way
+    xy = np.array([p.u for p in pts[i0:i1 + 1]] + ([pts[0].u] if i1 >= n else []))
+    stretch = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
+    stretch = max(stretch, float(np.hypot(*(b.u - a.u))), ctx.h)
     l = loop.chord
     for _ in range(ctx.options.refine_halvings):
         l *= 0.5
@@ -55,7 +59,7 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
             break
         lctx = replace(ctx, chord=l)
         mark = ctx.log.checkpoint()
-        steps = int(min(ctx.options.k_max, 40 * max(span, ctx.chord) / l + 20))
+        steps = int(min(ctx.options.k_max, 3.0 * stretch / l + 20))
         res = walk(lctx, follower, a, steps, end=b.u)
         ctx.log.rollback(mark)                     # a failed attempt is not a result: the checks decide
         if not res.closed:
@@ -63,7 +67,7 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
         cand = splice(insert_bifurcations(lctx, res.points + [b], closed=False)[1:-1])
         left = score(cand)
         if best is None or left < best[0]:
-            best = (left, cand, l)
+            best = (left, cand, min(l, res.shortest))
         if left == 0:
             break
     if best is None or best[0] >= old:
@@ -102,12 +106,10 @@ def densify(ctx, follower_kind, loop, rounds=6):
     """
     from .placement import bisect_point, place
     h = ctx.classification.h
-    mem = ctx.membership
     added = 0
     for _ in range(rounds):
         xy = loop.xy
-        n = len(xy)
-        if n < 3 or not loop.closed:
+        if len(xy) < 3 or not loop.closed:
             return added
         b = np.roll(xy, -1, axis=0)
         d = b - xy
@@ -119,17 +121,12 @@ def densify(ctx, follower_kind, loop, rounds=6):
             return added
         mid = 0.5 * (xy[sel] + b[sel])
         nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]         # left: into the workspace
-        q, inside = _boundary_on_normals(mem, mid, nrm, 0.5 * ln[sel])
-        dev = np.hypot(*(q - mid).T)
-        far = np.flatnonzero(inside & (dev > tol))
-        if len(far) == 0:
-            return added
+        br = _normal_brackets(ctx.membership, mid, nrm, 0.5 * ln[sel])
+        far = np.flatnonzero(br.ok & (br.deviation > tol))
         new = {}
         for k in far:
             i = int(sel[k])
-            t_in, t_out, s, u0 = _normal_bracket(mem, mid[k], nrm[k], 0.5 * ln[i])
-            if s is None:
-                continue
+            u0, s, t_in, t_out = br.origin[k], br.direction[k], float(br.t_in[k]), float(br.t_out[k])
 
             def path(t, u0=u0, s=s):
                 return u0[None, :] + np.asarray(t, float)[:, None] * s[None, :]
@@ -141,7 +138,7 @@ def densify(ctx, follower_kind, loop, rounds=6):
 
             def on_ray(u, u0=u0, s=s, t_in=t_in, t_out=t_out):
                 t = float(np.dot(u - u0, s))
-                slack = (t_out - t_in) + 1e-7 * ctx.L
+                slack = (t_out - t_in) + ctx.eps
                 return t_in - slack <= t <= t_out + slack
 
             u_in, u_out = path(np.array([t_in]))[0], path(np.array([t_out]))[0]
@@ -161,52 +158,46 @@ def densify(ctx, follower_kind, loop, rounds=6):
     return added
 
 
-def _boundary_on_normals(mem, mid, nrm, reach, samples=17, bisections=24):
-    """Per segment, the boundary point nearest its middle on the normal line within ``reach``
-    (exact membership: the sign change nearest the middle, bisected), and whether one exists."""
+@dataclass(frozen=True)
+class NormalBrackets:
+    """Per segment, the boundary crossing nearest its middle on its normal line, bracketed by
+    the exact membership: ``origin`` (a member on the line), the unit ``direction`` from it
+    across the boundary, the bracket [``t_in``, ``t_out``] along it (member, non-member),
+    the ``deviation`` of the crossing from the middle, and whether one was found (``ok``)."""
+
+    origin: np.ndarray
+    direction: np.ndarray
+    t_in: np.ndarray
+    t_out: np.ndarray
+    deviation: np.ndarray
+    ok: np.ndarray
+
+
+def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24) -> NormalBrackets:
+    """The :class:`NormalBrackets` of segments with middles ``mid`` and unit normals ``nrm``
+    within ``reach`` of the middle: the sign change of the membership nearest the middle
+    among ``samples`` samples, bisected ``bisections`` times (all segments at once)."""
+    n = len(mid)
     t = np.linspace(-1.0, 1.0, samples)
     P = mid[:, None, :] + (t[None, :, None] * reach[:, None, None]) * nrm[:, None, :]
-    m = mem.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(len(mid), samples)
+    m = mem.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(n, samples)
     change = m[:, 1:] != m[:, :-1]
     c = samples // 2                                    # the middle sample (t = 0)
-    dist = np.abs(np.arange(samples - 1) + 0.5 - c)
-    cost = np.where(change, dist[None, :], np.inf)
+    cost = np.where(change, np.abs(np.arange(samples - 1) + 0.5 - c)[None, :], np.inf)
     j = np.argmin(cost, axis=1)
-    ok = np.isfinite(cost[np.arange(len(mid)), j])
+    rows = np.arange(n)
+    ok = np.isfinite(cost[rows, j])
     lo, hi = t[j], t[j + 1]
-    mlo = m[np.arange(len(mid)), j]
+    mlo = m[rows, j]
+    t_member = np.where(mlo, lo, hi)                    # the member sample: the ray's origin
     for _ in range(bisections):
         tm = 0.5 * (lo + hi)
         pm = mid + (tm * reach)[:, None] * nrm
-        v = mem.member(pm[:, 0], pm[:, 1])
-        same = v == mlo
+        same = mem.member(pm[:, 0], pm[:, 1]) == mlo
         lo, hi = np.where(same, tm, lo), np.where(same, hi, tm)
-    tm = 0.5 * (lo + hi)
-    return mid + (tm * reach)[:, None] * nrm, ok
-
-
-def _normal_bracket(mem, mid, nrm, reach):
-    """The ray of problem (i) for the boundary point on a segment's normal: from a member on the
-    line towards the boundary crossing nearest the middle; returns (t_in, t_out, direction,
-    origin) of the exact bracket along it, or Nones."""
-    t = np.linspace(-1.0, 1.0, 33) * reach
-    P = mid[None, :] + t[:, None] * nrm[None, :]
-    m = mem.member(P[:, 0], P[:, 1])
-    change = np.flatnonzero(m[1:] != m[:-1])
-    if len(change) == 0:
-        return None, None, None, None
-    j = int(change[np.argmin(np.abs(change + 0.5 - 16))])
-    a, b = (P[j], P[j + 1]) if m[j] else (P[j + 1], P[j])          # a: the member end
-    s = unit(b - a)
-    u0 = a - (b - a)                                               # a little inside, on the line
-    if not mem.member(u0[0:1], u0[1:2])[0]:
-        u0 = a
-    ta, tb = float(np.dot(a - u0, s)), float(np.dot(b - u0, s))
-    for _ in range(12):
-        tm = 0.5 * (ta + tb)
-        pm = u0 + tm * s
-        if mem.member(pm[0:1], pm[1:2])[0]:
-            ta = tm
-        else:
-            tb = tm
-    return ta, tb, s, u0
+    t_a, t_b = np.where(mlo, lo, hi), np.where(mlo, hi, lo)     # member, non-member ends
+    sign = np.where(t_b >= t_a, 1.0, -1.0)
+    origin = mid + (t_member * reach)[:, None] * nrm
+    dev = np.abs(0.5 * (lo + hi)) * reach
+    return NormalBrackets(origin=origin, direction=sign[:, None] * nrm, t_in=np.abs(t_a - t_member) * reach,
+                          t_out=np.abs(t_b - t_member) * reach, deviation=dev, ok=ok)

@@ -42,7 +42,7 @@ def seed_point(ctx, inside, outside):
 
     def on_ray(u):
         t = float(np.dot(u - inside, s))
-        slack = (t_out - t_in) + 1e-7 * ctx.L          # the bracket, and the solver's tolerance
+        slack = (t_out - t_in) + ctx.eps          # the bracket, and the solver's tolerance
         return t_in - slack <= t <= t_out + slack
 
     pt = place(ctx, prob, "seed", u_in, inside + t_out * s, {"u0": inside, "s": s}, lambda u: s, on_ray)

@@ -9,7 +9,7 @@ sampling methods override the hooks of one driver.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,11 +38,12 @@ class Follower(ABC):
 @dataclass
 class WalkResult:
     """The points walked (the start first), whether the loop closed (or reached its end
-    point), and why not."""
+    point), why not, and the shortest chord a step used."""
 
     points: list
     closed: bool
     reason: str = ""
+    shortest: float = float("inf")
 
 
 def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, known=None) -> WalkResult:
@@ -59,33 +60,52 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
     l = ctx.chord
     on_known = 0
     away = 0.0                   # the farthest the walk has been from its start
+    local = None                 # (shorter-chord context, the point it is used up to a distance from)
+    shortest = l
     for _ in range(max_steps):
         cur = pts[-1]
+        sctx = ctx
+        if local is not None:
+            if float(np.hypot(*(cur.u - local[1]))) > 2.0 * l:
+                local = None             # past the narrow feature: the walk's own chord again
+            else:
+                sctx = local[0]
         try:
-            new, state = follower.step(ctx, cur, state)
+            new, state = follower.step(sctx, cur, state)
         except StopTrace as exc:
             exc.points = list(pts)         # the partial result keeps the walk so far
             raise
         if new is None:
-            return WalkResult(pts, False, f"no boundary point found after ({cur.u[0]:.6g}, {cur.u[1]:.6g})")
+            return WalkResult(pts, False, f"no boundary point found after ({cur.u[0]:.6g}, {cur.u[1]:.6g})",
+                              shortest=shortest)
+        if len(pts) >= 2 and float(np.hypot(*(new.u - pts[-2].u))) <= 0.1 * sctx.chord:
+            # Back to the point before: the last step jumped across a feature narrower than
+            # the chord (a tip, a slit) and the walk turned round.  Step again from the point
+            # before with half the chord, and keep the shorter chord past the feature.
+            shorter = 0.5 * sctx.chord
+            if shorter >= 0.5 * ctx.h:
+                pts.pop()
+                local = (replace(ctx, chord=shorter), pts[-1].u.copy())
+                shortest = min(shortest, shorter)
+                continue
         if known is not None:
             on_known = on_known + 1 if known(new.u) else 0
             if on_known >= 3:
-                return WalkResult(pts + [new], False, "known")
+                return WalkResult(pts + [new], False, "known", shortest=shortest)
         if end is not None:
             if float(np.hypot(*(new.u - end))) <= l:
                 # not past the end point, nor so near it that the last segment is a sliver
                 if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
                     pts.append(new)
-                return WalkResult(pts, True)
+                return WalkResult(pts, True, shortest=shortest)
         elif len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h):
             # (a walk must have left its start before it can close on it)
             k = _closes(pts, new, l, ctx.h)
             if k is not None:
-                return WalkResult(pts[k:], True)     # the closing segment runs from cur to pts[k]
+                return WalkResult(pts[k:], True, shortest=shortest)     # closing segment: cur -> pts[k]
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
-    return WalkResult(pts, False, f"did not close within {max_steps} steps")
+    return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
 
 
 #: How many of its first segments a walk may close on (a start deep in a cusp is cut off).
