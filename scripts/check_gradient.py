@@ -2,7 +2,7 @@
 
 For one model (optionally moved to another design point with ``--at``), traces the workspace
 by each method and solver, computes ``Workspace.area_gradient`` for the keys, and compares it
-with :func:`casws.gradient.grid_gradient` (central differences of grid areas on a shared box).
+with :func:`casws.gradient_check.grid_gradient` (central differences of grid areas on a shared box).
 Prints a table and writes JSON.
 
 Usage::
@@ -27,7 +27,7 @@ import casws
 from casws.design import Design, leaf, parse_value, resolve_key, set_leaf
 from casws.errors import protect_negative_values
 from casws.expr import parse_number
-from casws.gradient import grid_gradient
+from casws.gradient_check import grid_gradient
 from casws.workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 

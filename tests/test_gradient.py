@@ -16,7 +16,8 @@ import yaml
 
 import casws
 from casws.design import Design
-from casws.gradient import GradientError, area_gradient, grid_gradient
+from casws.gradient import GradientError, area_gradient
+from casws.gradient_check import grid_gradient
 from casws.grid import annuli_area
 from casws.result import Workspace
 
