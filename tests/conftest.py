@@ -281,18 +281,18 @@ def grid_class():
 
 @pytest.fixture
 def fresh_queue(monkeypatch, tmp_path):
-    """casws.compiled's build queue as in a new process (no build process, no timer, nothing
-    held back), with the cache in ``tmp_path``; restored afterwards."""
-    from casws import compiled as comp
+    """casws.compiled's build queue (in casws.build_process) as in a new process (no build process,
+    no timer, nothing held back), with the cache in ``tmp_path``; restored afterwards."""
+    from casws import build_process as bp
     monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
-    monkeypatch.setattr(comp, "_SERVER", None)
-    monkeypatch.setattr(comp, "_TIMER", None)
-    monkeypatch.setattr(comp, "_QUEUED", [])
-    monkeypatch.setattr(comp, "_PID", None)
-    monkeypatch.setattr(comp, "_FIRST", None)
+    monkeypatch.setattr(bp, "_SERVER", None)
+    monkeypatch.setattr(bp, "_TIMER", None)
+    monkeypatch.setattr(bp, "_QUEUED", [])
+    monkeypatch.setattr(bp, "_PID", None)
+    monkeypatch.setattr(bp, "_FIRST", None)
     yield tmp_path
-    if comp._TIMER is not None:            # a test that left a job held back: drop it
-        comp._TIMER.cancel()
+    if bp._TIMER is not None:              # a test that left a job held back: drop it
+        bp._TIMER.cancel()
 
 # ============================================================================
 # END build-queue fixture

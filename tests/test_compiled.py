@@ -1,14 +1,18 @@
-"""The background build process of casws.compiled: queued builds land in the cache, a failed
-build says why, and a Swapping function moves to the library once it is there."""
+"""The background build process of casws.compiled (casws.build_process): queued builds land in
+the cache, a failed build says why, and a Swapping function moves to the library once it is there."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import time
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from casws import build_process as bp
 from casws import compiled as comp
 
 
@@ -60,7 +64,7 @@ def test_swapping_moves_to_the_library_when_it_lands(monkeypatch, tmp_path):
     for _ in range(12000):                               # until the library is there
         if lib.exists():
             break
-        comp.time.sleep(0.01)
+        time.sleep(0.01)
     assert lib.exists()
     for _ in range(comp.Swapping.EVERY + 1):
         y = np.asarray(s(x))
@@ -75,12 +79,12 @@ def test_builds_are_held_back_for_the_delay_and_sent_when_waited_for(monkeypatch
     monkeypatch.setenv("CASWS_BUILD_DELAY", "600")
     f = _fn("sq_delay")
     job, lib, _ = comp.start_build([f], "fn_test_delay", ("-O0",))
-    comp.time.sleep(0.3)
-    assert comp._SERVER is None and job.server is None and job.poll() is None   # held back: no gcc yet
-    assert len(comp._QUEUED) == 1
+    time.sleep(0.3)
+    assert bp._SERVER is None and job.server is None and job.poll() is None     # held back: no gcc yet
+    assert len(bp._QUEUED) == 1
     assert job.wait(timeout=120) == 0 and lib.exists()                         # waiting sends it now
-    assert comp._SERVER is not None and comp._QUEUED == []
-    comp._SERVER.stdin.close()                                                # let that build process end
+    assert bp._SERVER is not None and bp._QUEUED == []
+    bp._SERVER.stdin.close()                                                  # let that build process end
 
 
 def test_builds_start_after_the_delay_without_a_wait(monkeypatch, fresh_queue):
@@ -90,13 +94,13 @@ def test_builds_start_after_the_delay_without_a_wait(monkeypatch, fresh_queue):
     for _ in range(12000):
         if lib.exists():
             break
-        comp.time.sleep(0.01)
-    assert lib.exists() and job.server is comp._SERVER is not None
+        time.sleep(0.01)
+    assert lib.exists() and job.server is bp._SERVER is not None
     # The process's first held-back job is older than the delay now: a new one goes at once.
     job2, _, _ = comp.start_build([_fn("sq_late")], "fn_test_late", ("-O0",))
-    assert job2.server is comp._SERVER and comp._QUEUED == [] and comp._TIMER is None
+    assert job2.server is bp._SERVER and bp._QUEUED == [] and bp._TIMER is None
     assert job2.wait(timeout=120) == 0
-    comp._SERVER.stdin.close()
+    bp._SERVER.stdin.close()
 
 
 def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
@@ -104,19 +108,19 @@ def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
     _needs_compiler()
     code = (
         "import casadi as ca\n"
-        "from casws import compiled as c\n"
+        "from casws import build_process as b, compiled as c\n"
         "x = ca.SX.sym('x', 2)\n"
         "f = ca.Function('sq_exit', [x], [x[0] * x[1] + 1])\n"
         "c.start_build([f], 'fn_test_quick', ('-O0',), at_exit=('fn_test_final', ('-O1',)))\n"
-        "assert c._SERVER is None\n"                  # nothing started while the run ran
+        "assert b._SERVER is None\n"                  # nothing started while the run ran
     )
     env = dict(os.environ, CASWS_CACHE=str(tmp_path), CASWS_BUILD_DELAY="600")
-    comp.subprocess.run([comp.sys.executable, "-c", code], env=env, check=True, timeout=120)
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=120)
     lib = tmp_path / "fn_test_final.so"
     for _ in range(12000):
         if lib.exists():
             break
-        comp.time.sleep(0.01)
+        time.sleep(0.01)
     assert lib.exists() and not (tmp_path / "fn_test_quick.so").exists()
     g = ca.external("sq_exit", str(lib))
     assert float(g(np.array([2.0, -3.5]))) == -6.0
@@ -133,15 +137,15 @@ def test_one_build_per_library_and_lookup_finds_it(monkeypatch, fresh_queue):
     assert comp.lookup(name) is None
     b = comp.build(name, ("-O0",), [f])
     assert isinstance(b, comp.Build) and comp.lookup(name) is b and comp.build(name, ("-O0",), [f]) is b
-    assert len(comp._QUEUED) == 1                                   # one job, held back
+    assert len(bp._QUEUED) == 1                                     # one job, held back
     lib = b.poll(wait=True)
     assert lib == fresh_queue / f"{name}.so" and lib.exists() and comp.lookup(name) == lib
     assert comp.build(name, ("-O0",), [f]) == lib                   # cached: nothing to build
     here = comp.build(comp.library_name("fn_sq_once", ("-O1",), (f.serialize(),)), ("-O1",), [f], idle=False)
-    assert here.poll() == here.lib and comp._QUEUED == []           # built in the caller
+    assert here.poll() == here.lib and bp._QUEUED == []             # built in the caller
     x = np.array([0.7, 2.0])
     assert np.max(np.abs(np.asarray(ca.external("sq_once", str(here.lib))(x)) - np.asarray(f(x)))) <= 1e-15
-    comp._SERVER.stdin.close()
+    bp._SERVER.stdin.close()
 
 
 def test_library_name_covers_the_code_generator_and_what_is_built(monkeypatch):
@@ -151,8 +155,10 @@ def test_library_name_covers_the_code_generator_and_what_is_built(monkeypatch):
     assert n != comp.library_name("fn", ("-O1",), (f.serialize(),))
     assert n != comp.library_name("fn", ("-O2",), (g.serialize(),))
     from casws import sources
-    path = comp.Path(comp.__file__).resolve()
     read = sources._read_source
-    monkeypatch.setattr(sources, "_SOURCES", {})
-    monkeypatch.setattr(sources, "_read_source", lambda p: read(p) + (b"#" if p.resolve() == path else b""))
-    assert n != comp.library_name("fn", ("-O2",), (f.serialize(),))      # compiled.py's code generation changed
+    for mod in (comp, bp):                      # compiled.py's or build_process.py's code generation changed
+        path = comp.Path(mod.__file__).resolve()
+        with monkeypatch.context() as mp:
+            mp.setattr(sources, "_SOURCES", {})
+            mp.setattr(sources, "_read_source", lambda p: read(p) + (b"#" if p.resolve() == path else b""))
+            assert n != comp.library_name("fn", ("-O2",), (f.serialize(),)), mod.__name__

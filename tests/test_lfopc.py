@@ -81,7 +81,7 @@ def test_kernel_cache_key_covers_every_module_that_generates_a_kernel(monkeypatc
     polish, the solver) leaves the name alone."""
     mods = sources.source_modules(*GENERATORS, "casws.compiled")
     expected = {"casws.solvers.lfopc.kernel", "casws.solvers.lfopc.phases", "casws.solvers.lfopc.step",
-                "casws.compiled", "casws.nlp", "casws.fastcall", "casws.sources"}
+                "casws.compiled", "casws.build_process", "casws.nlp", "casws.fastcall", "casws.sources"}
     assert expected <= set(mods)
     assert not {"casws.solvers.lfopc.polish", "casws.solvers.lfopc.solver"} & set(mods)
     problem = nlp_suite["hs71"].problem
