@@ -10,7 +10,8 @@ the exact membership test of :mod:`casws.membership` (plain numpy on the
 model's geometry: for a fixed working point every constraint changes sign in
 phi only at the roots of a cos(phi) + b sin(phi) + c = 0, so a phi between
 every two consecutive roots decides).  The traced boundary's points come from
-the NLPs; the grid's from bisections of this test.
+the NLPs; the grid's from bisections of this test (:mod:`casws.marching`: the
+marching squares, the bisections and the loops).
 
 Functions
 ---------
@@ -34,7 +35,8 @@ import numpy as np
 
 from .membership import TOL as _TOL
 from .membership import Membership, default_bbox, length_scale
-from .geometry import shoelace, winding
+from .geometry import shoelace
+from .marching import boundary_loops
 
 __all__ = ["TOL", "GridResult", "membership", "class_membership", "phi_intervals", "feasible_at", "feasible_phi", "margins",
            "default_bbox", "grid_workspace", "shoelace", "lens_area", "annuli_area"]
@@ -311,68 +313,6 @@ def _joint(leg, X, Y, PHI):
     return X + c * px - s * py - bx, Y + s * px + c * py - by
 
 
-# Cell corners counter-clockwise: 0 = (j, i), 1 = (j, i+1), 2 = (j+1, i+1), 3 = (j+1, i);
-# cell edge k joins corner k to corner k+1: 0 bottom, 1 right, 2 top, 3 left.
-def _march(inside, centre_inside):
-    """Marching squares on a boolean field padded with False.
-
-    Each boundary segment of a cell is oriented with the inside on its left:
-    it starts on a cell edge where the counter-clockwise walk round the cell
-    goes inside -> outside and ends on one where it goes outside -> inside.
-    Saddle cells are resolved by ``centre_inside(j, i)`` (the true membership
-    at the cell centre): connected insides pair edge k with k+1, separated
-    insides pair k with k-1.
-
-    Returns
-    -------
-    list of int arrays: each loop as a sequence of edge ids; edge id
-    ``j * nx + i`` is the horizontal edge (j, i)-(j, i+1), ``H + j * nx + i``
-    the vertical edge (j, i)-(j+1, i), with ``H = ny * nx``.
-    """
-    ny, nx = inside.shape
-    H = ny * nx
-    c = [inside[:-1, :-1], inside[:-1, 1:], inside[1:, 1:], inside[1:, :-1]]
-    jj, ii = np.mgrid[0:ny - 1, 0:nx - 1]
-    # Edge id of each cell edge k.
-    eid = [jj * nx + ii, H + jj * nx + ii + 1, (jj + 1) * nx + ii, H + jj * nx + ii]
-    starts, ends = [], []
-    case = c[0].astype(int) + 2 * c[1] + 4 * c[2] + 8 * c[3]
-    saddle = (case == 5) | (case == 10)
-    # Outside saddles, a cell has at most one out -> in edge: where its segment ends.
-    end_id = np.zeros(case.shape, np.int64)
-    for m in range(4):
-        end_id = np.where(~c[m] & c[(m + 1) % 4], eid[m], end_id)
-    for k in range(4):
-        io = c[k] & ~c[(k + 1) % 4]                     # in -> out on edge k: a segment starts
-        single = io & ~saddle
-        if single.any():
-            starts.append(eid[k][single])
-            ends.append(end_id[single])
-        sad = io & saddle
-        if sad.any():
-            js, is_ = np.nonzero(sad)
-            conn = np.array([centre_inside(j, i) for j, i in zip(js, is_)], bool)
-            nxt = np.where(conn, (k + 1) % 4, (k - 1) % 4)
-            e_all = np.stack(eid, axis=0)[:, js, is_]
-            starts.append(eid[k][js, is_])
-            ends.append(e_all[nxt, np.arange(len(js))])
-    if not starts:
-        return []
-    s = np.concatenate(starts)
-    e = np.concatenate(ends)
-    nxt = dict(zip(s.tolist(), e.tolist()))
-    loops = []
-    while nxt:
-        first, cur = next(iter(nxt.items()))
-        seq = [first]
-        del nxt[first]
-        while cur != first:
-            seq.append(cur)
-            cur = nxt.pop(cur)
-        loops.append(np.array(seq, np.int64))
-    return loops
-
-
 def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL, workspace="maximal", phi=None,
                    phi_range=None):
     """A workspace (the maximal one by default) by the discretization method (1.3.1), refined.
@@ -415,109 +355,90 @@ def grid_workspace(model, n=200, bbox=None, refine=True, bisections=30, tol=TOL,
     if int(n) != n or n < 3:
         raise ValueError(f"n: must be an integer of at least 3, got {n!r}")
     n = int(n)
-    safe = None
+    bbox, safe = _start_bbox(model, n, bbox, member)
+    box, xs, ys, inside = _fit_grid(n, bbox, safe, member)
+    loops, area = boundary_loops(box, xs, ys, inside, member, refine, bisections)
+    n_comp = sum(1 for lp in loops if lp["kind"] == "outer")
+    n_void = sum(1 for lp in loops if lp["kind"] == "void")
+    return GridResult(loops=loops, area=area, n_components=n_comp, n_voids=n_void,
+                      seconds=time.perf_counter() - t0, n=n, bbox=box,
+                      xs=xs, ys=ys, inside=inside, refined=bool(refine), workspace=workspace, phi=phi,
+                      phi_range=phi_range)
+
+
+def _start_bbox(model, n, bbox, member):
+    """The first box of :func:`grid_workspace` and the safe box it may grow to.
+
+    Returns
+    -------
+    bbox : tuple
+        ``bbox`` itself, :func:`default_bbox` for None, or :func:`_tight_bbox` on a coarse grid
+        (n // 4 nodes per axis, at least 60) for ``"tight"``.
+    safe : tuple or None
+        :func:`default_bbox` for ``"tight"`` (the box is then fitted, :func:`_fit_grid`), else None.
+    """
     if bbox is None:
-        bbox = default_bbox(model)
-    elif isinstance(bbox, str):
+        return default_bbox(model), None
+    if isinstance(bbox, str):
         if bbox != "tight":
             raise ValueError(f"bbox: must be (xmin, xmax, ymin, ymax) or 'tight', got {bbox!r}")
-        bbox = _tight_bbox(model, max(60, n // 4), member)
-        safe = default_bbox(model)
+        return _tight_bbox(model, max(60, n // 4), member), default_bbox(model)
+    return bbox, None
+
+
+def _fit_grid(n, bbox, safe, member):
+    """The n x n grid on ``bbox``, fitted to its members when ``safe`` is given (a tight box).
+
+    A tight box is grown by a quarter on each side where members lie on its edge (up to the
+    ``safe`` box) and shrunk to the members' extent widened by two cells where they fill less
+    than half of it either way; at most 8 grids.
+
+    Returns
+    -------
+    box : (xmin, xmax, ymin, ymax)
+        The box of the last grid.
+    xs, ys : ndarray
+        Its nodes per axis.
+    inside : ndarray of bool
+        Membership at the nodes, (len(ys), len(xs)).
+    """
     for _ in range(8):
-        xmin, xmax, ymin, ymax = map(float, bbox)
-        xs = np.linspace(xmin, xmax, n)
-        ys = np.linspace(ymin, ymax, n)
-        hx, hy = xs[1] - xs[0], ys[1] - ys[0]
+        box = tuple(map(float, bbox))
+        xs = np.linspace(box[0], box[1], n)
+        ys = np.linspace(box[2], box[3], n)
         X, Y = np.meshgrid(xs, ys)
         inside = member(X, Y)
         if safe is None:
             break
-        # A wedge thinner than a coarse cell can reach past the tight box: members on an edge
-        # of the box that is not the safe box's widen that side by a quarter of the box.
-        grow = [inside[:, 0].any() and xmin > safe[0], inside[:, -1].any() and xmax < safe[1],
-                inside[0].any() and ymin > safe[2], inside[-1].any() and ymax < safe[3]]
-        if not any(grow):
-            if not inside.any():
-                break
-            # Members in less than half the box either way (the coarse grid of the tight box
-            # found none or few, as for a thin sliver): the grid again on their extent, widened
-            # by two cells, as _tight_bbox does from the coarse grid.
-            jj, ii = np.nonzero(inside)
-            fit = (max(xmin, xs[ii.min()] - 2 * hx), min(xmax, xs[ii.max()] + 2 * hx),
-                   max(ymin, ys[jj.min()] - 2 * hy), min(ymax, ys[jj.max()] + 2 * hy))
-            if fit[1] - fit[0] >= 0.5 * (xmax - xmin) and fit[3] - fit[2] >= 0.5 * (ymax - ymin):
-                break
-            bbox = fit
-            continue
-        wx, wy = 0.25 * (xmax - xmin), 0.25 * (ymax - ymin)
-        bbox = (max(safe[0], xmin - wx) if grow[0] else xmin, min(safe[1], xmax + wx) if grow[1] else xmax,
-                max(safe[2], ymin - wy) if grow[2] else ymin, min(safe[3], ymax + wy) if grow[3] else ymax)
-    # Pad with one ring of outside nodes one cell beyond the box.
-    pad = np.zeros((n + 2, n + 2), bool)
-    pad[1:-1, 1:-1] = inside
-    gx = np.concatenate([[xmin - hx], xs, [xmax + hx]])
-    gy = np.concatenate([[ymin - hy], ys, [ymax + hy]])
-    NY, NX = pad.shape
-    H = NY * NX
+        bbox = _refit(box, xs, ys, inside, safe)
+        if bbox is None:
+            break
+    return box, xs, ys, inside
 
-    def member_in_box(px, py):
-        inb = (px >= xmin) & (px <= xmax) & (py >= ymin) & (py <= ymax)
-        return member(px, py) & inb
 
-    def centre_inside(j, i):
-        return bool(member_in_box(np.array([0.5 * (gx[i] + gx[i + 1])]),
-                                  np.array([0.5 * (gy[j] + gy[j + 1])]))[0])
-
-    edge_loops = _march(pad, centre_inside)
-    loops = []
-    if edge_loops:
-        ids = np.concatenate(edge_loops)
-        vert = ids >= H
-        r = np.where(vert, ids - H, ids)
-        j, i = r // NX, r % NX
-        j2, i2 = np.where(vert, j + 1, j), np.where(vert, i, i + 1)
-        a_in = pad[j, i]
-        # Endpoints: a inside, b outside.
-        ax = np.where(a_in, gx[i], gx[i2])
-        ay = np.where(a_in, gy[j], gy[j2])
-        bx = np.where(a_in, gx[i2], gx[i])
-        by = np.where(a_in, gy[j2], gy[j])
-        if refine:
-            for _ in range(bisections):
-                mx, my = 0.5 * (ax + bx), 0.5 * (ay + by)
-                ins = member_in_box(mx, my)
-                ax, ay = np.where(ins, mx, ax), np.where(ins, my, ay)
-                bx, by = np.where(ins, bx, mx), np.where(ins, by, my)
-        pts = np.column_stack([0.5 * (ax + bx), 0.5 * (ay + by)])
-        splits = np.cumsum([len(lp) for lp in edge_loops])[:-1]
-        polys = np.split(pts, splits)
-        inner = np.split(np.column_stack([ax, ay]), splits)     # the member end of each bisection
-        areas = [shoelace(p) for p in polys]
-        outers = sorted([k for k, a in enumerate(areas) if a > 0], key=lambda k: -areas[k])
-        comp = {k: c for c, k in enumerate(outers)}
-        for k, a in enumerate(areas):
-            if a > 0:
-                continue
-            # A void belongs to the smallest outer loop around it.
-            best = None
-            for o in reversed(outers):
-                if winding(polys[o], polys[k][0])[0] != 0:     # simple polygons: even-odd
-                    best = o
-                    break
-            comp[k] = comp.get(best, -1) if best is not None else -1
-        order = outers + [k for k in range(len(polys)) if areas[k] <= 0]
-        for k in order:
-            loops.append({"component": int(comp[k]), "kind": "outer" if areas[k] > 0 else "void",
-                          "closed": True, "points": polys[k], "inner": inner[k]})
-        area = float(sum(areas))
-    else:
-        area = 0.0
-    n_comp = sum(1 for lp in loops if lp["kind"] == "outer")
-    n_void = sum(1 for lp in loops if lp["kind"] == "void")
-    return GridResult(loops=loops, area=area, n_components=n_comp, n_voids=n_void,
-                      seconds=time.perf_counter() - t0, n=n, bbox=(xmin, xmax, ymin, ymax),
-                      xs=xs, ys=ys, inside=inside, refined=bool(refine), workspace=workspace, phi=phi,
-                      phi_range=phi_range)
+def _refit(box, xs, ys, inside, safe):
+    """The next box of a tight grid (:func:`_fit_grid`), or None when this one fits its members."""
+    xmin, xmax, ymin, ymax = box
+    hx, hy = xs[1] - xs[0], ys[1] - ys[0]
+    # A wedge thinner than a coarse cell can reach past the tight box: members on an edge
+    # of the box that is not the safe box's widen that side by a quarter of the box.
+    grow = [inside[:, 0].any() and xmin > safe[0], inside[:, -1].any() and xmax < safe[1],
+            inside[0].any() and ymin > safe[2], inside[-1].any() and ymax < safe[3]]
+    if not any(grow):
+        if not inside.any():
+            return None
+        # Members in less than half the box either way (the coarse grid of the tight box
+        # found none or few, as for a thin sliver): the grid again on their extent, widened
+        # by two cells, as _tight_bbox does from the coarse grid.
+        jj, ii = np.nonzero(inside)
+        fit = (max(xmin, xs[ii.min()] - 2 * hx), min(xmax, xs[ii.max()] + 2 * hx),
+               max(ymin, ys[jj.min()] - 2 * hy), min(ymax, ys[jj.max()] + 2 * hy))
+        if fit[1] - fit[0] >= 0.5 * (xmax - xmin) and fit[3] - fit[2] >= 0.5 * (ymax - ymin):
+            return None
+        return fit
+    wx, wy = 0.25 * (xmax - xmin), 0.25 * (ymax - ymin)
+    return (max(safe[0], xmin - wx) if grow[0] else xmin, min(safe[1], xmax + wx) if grow[1] else xmax,
+            max(safe[2], ymin - wy) if grow[2] else ymin, min(safe[3], ymax + wy) if grow[3] else ymax)
 
 
 def _tight_bbox(model, m, member):

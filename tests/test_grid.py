@@ -320,7 +320,7 @@ def test_cli(tmp_path, capsys):
 
 @pytest.mark.parametrize("centre, n_loops", [(True, 1), (False, 2)])
 def test_marching_squares_saddle(centre, n_loops):
-    from casws.grid import _march
+    from casws.marching import _march
     field = np.zeros((4, 4), bool)
     field[1, 1] = field[2, 2] = True          # diagonal neighbours: a saddle cell between them
     loops = _march(field, lambda j, i: centre)
