@@ -97,10 +97,43 @@ def run(model, vary, objective=None, constraints=(), contain=None, workspace="ma
     OptimizeError
         Other bad input, or a starting design that cannot be evaluated.
     """
-    import sys
-    from . import output
     from .evaluate import Evaluator
     from .spec import build_spec
+    workspace, phi, phi_range, objective = _check(workspace, phi, phi_range, solver, objective, contain)
+    region = None
+    if contain:
+        from .region import load_region
+        region = load_region(contain)
+    spec = build_spec(model, vary, objective, constraints)
+    say = _say(progress)
+    cls = {"workspace": workspace, "phi": phi, "phi_range": None if phi_range is None else list(phi_range)}
+    options = {**cls, "solver": solver, "method": method, "trace_solver": trace_solver}
+    evaluator = Evaluator(spec, method, trace_solver, workspace, phi, phi_range, progress=say)
+    if region is None:
+        doc, result, plots = _maximize(spec, evaluator, solver, max_evaluations, options)
+    else:
+        doc, result, plots = _contain(spec, evaluator, region, (workspace, phi, phi_range), solver, method,
+                                      trace_solver, say, options)
+    opt = Optimization(doc, result)
+    if out is not None:
+        opt.files = _write(Path(out), spec, doc, result, plots, region)
+    return opt
+
+
+def _check(workspace, phi, phi_range, solver, objective, contain):
+    """The checked workspace class and the objective of :func:`run`.
+
+    Returns
+    -------
+    workspace, phi, phi_range, objective
+        The class (:func:`casws.workspaces.check_spec`) and the objective (``stroke`` with
+        ``contain``, ``area`` without, when not given).
+
+    Raises
+    ------
+    OptimizeError
+        A bad class, solver, or objective for the problem.
+    """
     try:
         workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
     except ValueError as exc:
@@ -112,39 +145,60 @@ def run(model, vary, objective=None, constraints=(), contain=None, workspace="ma
         raise OptimizeError("--objective area with --contain: give stroke or an expression to minimize")
     if not contain and objective != "area":
         raise OptimizeError(f"--objective {objective}: without --contain only area is supported")
-    region = None
-    if contain:
-        from .region import load_region
-        region = load_region(contain)
-    spec = build_spec(model, vary, objective, constraints)
-    say = progress if callable(progress) else ((lambda line: print(line, file=sys.stderr, flush=True))
-                                               if progress else (lambda line: None))
-    cls = {"workspace": workspace, "phi": phi, "phi_range": None if phi_range is None else list(phi_range)}
-    options = {**cls, "solver": solver, "method": method, "trace_solver": trace_solver}
-    evaluator = Evaluator(spec, method, trace_solver, workspace, phi, phi_range, progress=say)
-    if region is None:
-        from .outer import maximize_area
-        options["max_evaluations"] = max_evaluations
-        try:
-            result = maximize_area(spec, evaluator, solver=solver, max_evaluations=max_evaluations)
-        except RuntimeError as exc:
-            raise OptimizeError(str(exc)) from None
-        doc = output.document(spec, "area", result, evaluator.history, options)
-        start_ws, best_ws = result.start.workspace, result.best.workspace
-        history = [(e.index, e.area) for e in evaluator.history if e.ok]
-    else:
-        from .contain import contain as solve_contain
-        options["region"] = region.to_dict()
-        result = solve_contain(spec, region, workspace, phi, phi_range, solver=solver, progress=say,
-                               trace_method=method, trace_solver=trace_solver)
-        doc = output.document(spec, "contain", result, [], options)
-        start_ws = evaluator(spec.design.theta).workspace
-        best_ws = evaluator(result.theta).workspace
-        history = [(r["round"], r["objective"]) for r in result.rounds]
-    opt = Optimization(doc, result)
-    if out is not None:
-        header = (f"optimized by python -m casws.optimize from {spec.design.source}: {doc['status']}\n"
-                  f"objective {doc['objective']['text']}; parameters {', '.join(spec.keys)}")
-        yaml_text = spec.design.yaml_text(result.theta, name_suffix="-optimized", header=header)
-        opt.files = output.save(Path(out), doc, yaml_text, start_ws, best_ws, history, region)
-    return opt
+    return workspace, phi, phi_range, objective
+
+
+def _say(progress):
+    """The progress callback of :func:`run`: ``progress`` itself, lines to stderr, or nothing."""
+    import sys
+    if callable(progress):
+        return progress
+    return (lambda line: print(line, file=sys.stderr, flush=True)) if progress else (lambda line: None)
+
+
+def _maximize(spec, evaluator, solver, max_evaluations, options):
+    """Area maximization (:func:`.outer.maximize_area`).
+
+    Returns
+    -------
+    doc : dict
+        The ``optimize.json`` document.
+    result : casws.optimize.outer.OuterResult
+    plots : tuple
+        ``(start workspace, best workspace, [(evaluation, area), ...])`` for ``optimize.png``.
+    """
+    from . import output
+    from .outer import maximize_area
+    options["max_evaluations"] = max_evaluations
+    try:
+        result = maximize_area(spec, evaluator, solver=solver, max_evaluations=max_evaluations)
+    except RuntimeError as exc:
+        raise OptimizeError(str(exc)) from None
+    doc = output.document(spec, "area", result, evaluator.history, options)
+    history = [(e.index, e.area) for e in evaluator.history if e.ok]
+    return doc, result, (result.start.workspace, result.best.workspace, history)
+
+
+def _contain(spec, evaluator, region, cls, solver, method, trace_solver, say, options):
+    """The prescribed-workspace problem (:func:`.contain.contain`) for the class ``cls``
+    ``(workspace, phi, phi_range)``; returns ``(doc, result, plots)`` as :func:`_maximize`, with a
+    :class:`.contain.ContainResult` and the history ``[(round, objective), ...]``."""
+    from . import output
+    from .contain import contain as solve_contain
+    options["region"] = region.to_dict()
+    result = solve_contain(spec, region, *cls, solver=solver, progress=say,
+                           trace_method=method, trace_solver=trace_solver)
+    doc = output.document(spec, "contain", result, [], options)
+    start_ws = evaluator(spec.design.theta).workspace
+    best_ws = evaluator(result.theta).workspace
+    history = [(r["round"], r["objective"]) for r in result.rounds]
+    return doc, result, (start_ws, best_ws, history)
+
+
+def _write(out: Path, spec, doc, result, plots, region) -> list:
+    """Write ``optimize.json``, ``optimized.yaml`` and ``optimize.png`` into ``out``; the files."""
+    from . import output
+    header = (f"optimized by python -m casws.optimize from {spec.design.source}: {doc['status']}\n"
+              f"objective {doc['objective']['text']}; parameters {', '.join(spec.keys)}")
+    yaml_text = spec.design.yaml_text(result.theta, name_suffix="-optimized", header=header)
+    return output.save(out, doc, yaml_text, *plots, region)
