@@ -167,22 +167,62 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
     q = _template(L, lo, hi)
     q[L.qsl("opts")] = [delta, o.eps_g, o.eps_x, o.max_iter, o.m, o.delta1, o.mu0, o.mu1,
                         1.0 if o.phase2_unpinned == "keep_f" else 0.0]
-    cache, count = {}, {"evaluations": 0, "failures": 0, "backoffs": 0}
+    grad_f = _Gradients(fun, max_evaluations)
+    S = initial_state(L, x0, o.dt0, o.f_scale)
+    try:
+        grad_f(x0)
+    except _Failed:
+        return BlackboxResult(x0, False, "evaluation_failed", "f cannot be evaluated at the start", 1, 1, 0, 0,
+                              (), float("nan"))
+    S, status, message, backoffs = _iterate(L, S, q, _penalty(L, Gf, grad_f), max_backoff, max_evaluations,
+                                            callback)
+    out = Outcome.from_state(L, S)
+    info = {"delta": delta, **phase_report(out, o, L.mg > 0, names, lo == hi)}
+    x = out.x
+    if out.finished:
+        rows = np.flatnonzero((lo == hi) | out.alo | out.ahi)
+        x = _restore(Gf, x, rows, lo, hi)
+        status, message = "converged", info.get("phase2", "")
+    elif not status:
+        status, message = out.stopped()
+    G, _ = Gf(x)
+    viol = float(max(0.0, np.max(lo - G, initial=0.0), np.max(G - hi, initial=0.0)))
+    return BlackboxResult(x=x, success=out.finished and viol <= feas_tol, status=status, message=message,
+                          evaluations=grad_f.evaluations, failures=grad_f.failures, backoffs=backoffs,
+                          iterations=out.iterations, active=tuple(nm for nm, a in zip(names, out.alo | out.ahi) if a),
+                          max_violation=viol, info=info)
 
-    def grad_f(x):
+
+class _Gradients:
+    """grad f from ``fun``, cached by x, with the count of its calls (``evaluations``) and of
+    those that failed (``failures``).
+
+    A call raises :class:`StopIteration` when an x not in the cache would be the
+    ``max_evaluations + 1``-th evaluation, and :class:`_Failed` where ``fun`` returned None.
+    """
+
+    def __init__(self, fun, max_evaluations):
+        self.fun, self.max_evaluations = fun, max_evaluations
+        self.cache, self.evaluations, self.failures = {}, 0, 0
+
+    def __call__(self, x):
         key = x.tobytes()
-        if key not in cache:
-            if count["evaluations"] >= max_evaluations:
+        if key not in self.cache:
+            if self.evaluations >= self.max_evaluations:
                 raise StopIteration
-            count["evaluations"] += 1
-            out = fun(x.copy())
-            cache[key] = None if out is None else np.asarray(out[1], float).reshape(-1)
-            if cache[key] is None:
-                count["failures"] += 1
-        if cache[key] is None:
+            self.evaluations += 1
+            out = self.fun(x.copy())
+            self.cache[key] = None if out is None else np.asarray(out[1], float).reshape(-1)
+            if self.cache[key] is None:
+                self.failures += 1
+        if self.cache[key] is None:
             raise _Failed(x.copy())
-        return cache[key]
+        return self.cache[key]
 
+
+def _penalty(L: Layout, Gf, grad_f):
+    """The penalty function of :func:`.phases.lfopc_step`: ``(x, qp) -> (-grad P, G)`` of (B.6),
+    G and its Jacobian from ``Gf``, grad f from ``grad_f`` (only where its weight is not zero)."""
     def penalty(x, qp):
         # (B.6): P = w_f f + mu [sum_eq (G - t)^2 + sum w_lo max(0, lo - G)^2 + sum w_hi max(0, G - hi)^2]
         mu, wf = qp[0], qp[1]
@@ -194,15 +234,26 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
         if wf != 0.0:
             gP = gP + wf * grad_f(x)
         return -gP, G
+    return penalty
 
-    S = initial_state(L, x0, o.dt0, o.f_scale)
-    idone, status, message, streak = L.idx("done"), "", "", 0
+
+def _iterate(L: Layout, S, q, penalty, max_backoff, max_evaluations, callback):
+    """LFOPC's steps from the state S until its phases are done, backing off from failed
+    evaluations (module docstring).
+
+    Returns
+    -------
+    S : numpy.ndarray
+        The last state.
+    status, message : str
+        ``evaluation_failed`` (more than ``max_backoff`` failures in a row) or ``max_evaluations``
+        when the run stopped early, else empty.
+    backoffs : int
+        The steps that backed off.
+    """
+    n = L.n
+    idone, status, message, streak, backoffs = L.idx("done"), "", "", 0, 0
     ix, iskip, iv, ixb = slice(0, n), L.idx("skip"), slice(n, 2 * n), slice(3 * n, 4 * n)
-    try:
-        grad_f(x0)
-    except _Failed:
-        return BlackboxResult(x0, False, "evaluation_failed", "f cannot be evaluated at the start", 1, 1, 0, 0,
-                              (), float("nan"))
     while not S[idone]:
         try:
             S = np.asarray(lfopc_step(NPOps, L, S, q, penalty), float)
@@ -216,27 +267,13 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
             base = S[ixb] if S[iskip] else S[ix]
             S = S.copy()
             S[ix], S[ixb], S[iv], S[iskip] = 0.5 * (exc.x + base), base, 0.0, 1.0
-            count["backoffs"] += 1
+            backoffs += 1
         except StopIteration:
             status, message = "max_evaluations", f"stopped after {max_evaluations} evaluations"
             break
         if callback is not None:
             callback(S[ix].copy(), float(S[L.idx("phase")]))
-    out = Outcome.from_state(L, S)
-    info = {"delta": delta, **phase_report(out, o, L.mg > 0, names, lo == hi)}
-    x = out.x
-    if out.finished:
-        rows = np.flatnonzero((lo == hi) | out.alo | out.ahi)
-        x = _restore(Gf, x, rows, lo, hi)
-        status, message = "converged", info.get("phase2", "")
-    elif not status:
-        status, message = out.stopped()
-    G, _ = Gf(x)
-    viol = float(max(0.0, np.max(lo - G, initial=0.0), np.max(G - hi, initial=0.0)))
-    return BlackboxResult(x=x, success=out.finished and viol <= feas_tol, status=status, message=message,
-                          evaluations=count["evaluations"], failures=count["failures"], backoffs=count["backoffs"],
-                          iterations=out.iterations, active=tuple(nm for nm, a in zip(names, out.alo | out.ahi) if a),
-                          max_violation=viol, info=info)
+    return S, status, message, backoffs
 
 
 def kkt(grad, G, J, lo, hi, tol=1e-8):
