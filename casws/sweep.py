@@ -29,28 +29,26 @@ error.
 from __future__ import annotations
 
 import copy
-import csv
 import inspect
-import io
 import itertools
-import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from .design import leaf, parse_value, resolve_key, set_leaf
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
-from .fileio import save_figure, write_json, write_text
+from .sweep_result import SCHEMA, Sweep, describe
 from .workspaces import CLASS_OPTIONS, CLASSES, add_class_arguments, check_spec, class_arguments
 
-__all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main"]
+__all__ = ["Vary", "Sweep", "SweepError", "parse_vary", "run_sweep", "main", "SCHEMA"]
 
-SCHEMA = "casws.sweep/1"
 METHODS = ("chord", "ray")
 SOLVERS = ("lfopc", "ipopt")
+
+
 class SweepError(ValueError):
     """Bad sweep input that is not about the model file (``--workers``, ``--dask``, ``--workspace``)."""
 
@@ -123,164 +121,6 @@ def parse_vary(text, data, source="<dict>") -> Vary:
         values.append(value)
         labels.append(label)
     return Vary(key, path, float(nominal), tuple(values), tuple(labels))
-
-
-# --------------------------------------------------------------- result
-@dataclass
-class Sweep:
-    """The designs of a sweep and their results.
-
-    Attributes
-    ----------
-    model, source, method, solver, workspace : str
-    varies : list of Vary
-    rows : list of dict
-        One per design, in product order (the first key varies slowest):
-        ``design``, the varied values by key, ``area``, ``components``,
-        ``voids``, ``complete``, ``seconds``, ``subproblems``, ``failures``,
-        ``error`` (empty when the design completed).
-    results : list of dict or None
-        The ``casws.result/1`` document of each design (None when it failed
-        before a result existed).
-    stopped : str or None
-        ``"interrupted"`` when the sweep was stopped (``run_sweep(cancel=...)``).
-    options : dict
-        ``phi``, ``phi_range`` and the trace options forwarded.
-    """
-
-    model: str
-    source: str
-    method: str
-    solver: str
-    workspace: str
-    varies: list
-    rows: list = field(default_factory=list)
-    results: list = field(default_factory=list)
-    options: dict = field(default_factory=dict)
-    stopped: str | None = None
-
-    @property
-    def complete(self) -> bool:
-        """True when every design completed."""
-        return all(r["complete"] for r in self.rows)
-
-    @property
-    def n_failed(self) -> int:
-        return sum(1 for r in self.rows if not r["complete"])
-
-    @property
-    def columns(self) -> list:
-        return ["design"] + [v.key for v in self.varies] + ["area", "components", "voids", "complete", "seconds",
-                                                             "subproblems", "failures", "error"]
-
-    def csv_text(self) -> str:
-        """The ``sweep.csv`` table (numbers with 10 significant digits; empty cells where a design failed)."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.columns)
-        for r in self.rows:
-            cells = []
-            for c in self.columns:
-                v = r[c]
-                cells.append("" if v is None else str(v).lower() if isinstance(v, bool)
-                             else f"{v:.10g}" if isinstance(v, float) else v)
-            w.writerow(cells)
-        return buf.getvalue()
-
-    def to_dict(self) -> dict:
-        """The ``casws.sweep/1`` document (the designs' results are in their own files)."""
-        return {"schema": SCHEMA, "model": self.model, "source": self.source, "method": self.method,
-                "solver": self.solver, "workspace": self.workspace, "complete": self.complete,
-                **({} if self.stopped is None else {"stopped": self.stopped}),
-                "options": self.options,
-                "vary": [{"key": v.key, "path": list(v.path), "nominal": v.nominal, "values": list(v.values),
-                          "labels": list(v.labels)} for v in self.varies],
-                "designs": self.rows}
-
-    def save(self, out) -> list:
-        """Write ``sweep.csv``, ``sweep.json``, ``designs/design_NNN[.incomplete].json`` and
-        (for one or two varied keys) ``sweep.png`` into ``out``; return the paths written."""
-        out = Path(out)
-        (out / "designs").mkdir(parents=True, exist_ok=True)
-        written = []
-        for row, res in zip(self.rows, self.results):
-            row["result"] = None
-            if res is not None:
-                # A result that is not complete must never look complete.
-                name = f"design_{row['design']:03d}" + ("" if row["complete"] else ".incomplete") + ".json"
-                write_json(out / "designs" / name, res)
-                row["result"] = f"designs/{name}"
-        write_text(out / "sweep.csv", self.csv_text())
-        written.append(out / "sweep.csv")
-        doc = self.to_dict()
-        doc["figure"] = "sweep.png" if len(self.varies) <= 2 else None
-        write_json(out / "sweep.json", doc)
-        written.append(out / "sweep.json")
-        if len(self.varies) <= 2:
-            self.save_figure(out / "sweep.png")
-            written.append(out / "sweep.png")
-        return written
-
-    def save_figure(self, path) -> None:
-        """The figure of Figures 3-3 to 3-6: one varied key a row of panels; two a grid whose columns are
-        the first key's values left to right and whose rows the second key's, the first value at the bottom.
-        Each panel is the design's workspace (radiating point +) titled with its varied values."""
-        if not 1 <= len(self.varies) <= 2:
-            raise ValueError(f"a sweep figure needs one or two varied keys, not {len(self.varies)}")
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from .result import Workspace
-        nc = len(self.varies[0].values)
-        nr = len(self.varies[1].values) if len(self.varies) == 2 else 1
-        fig, axes = plt.subplots(nr, nc, figsize=_panel_size(self.results, nc, nr), squeeze=False,
-                                 sharex=True, sharey=True)
-        for row, res in zip(self.rows, self.results):
-            i, j = divmod(row["design"], nr)       # product order: the first key varies slowest
-            ax = axes[nr - 1 - j][i]
-            title = "\n".join(_describe(v.key, lab, row[v.key], 4) for v, lab in zip(self.varies, row["labels"]))
-            if res is not None:
-                Workspace.from_dict(res).plot(ax, labels=False)
-                title += f"\narea {row['area']:.4g}" + ("" if row["complete"] else " INCOMPLETE")
-            else:
-                ax.text(0.5, 0.5, "FAILED\n" + _wrap(row["error"], 30), transform=ax.transAxes,
-                        ha="center", va="center", fontsize=7, color="#a50f15")
-            ax.set_title(title, fontsize=8)
-            ax.tick_params(labelsize=6)
-        axes_text = f"{self.varies[0].key} left to right"
-        if nr > 1:
-            axes_text += f", {self.varies[1].key} bottom to top"
-        fig.suptitle(f"{self.model} ({self.workspace}, {self.method}/{self.solver})\n{axes_text}; "
-                     "+ radiating point", fontsize=9)
-        fig.tight_layout()
-        try:
-            save_figure(fig, path, dpi=110)
-        finally:
-            plt.close(fig)
-
-
-def _panel_size(results, nc, nr, height=3.0):
-    """Figure size whose panels have about the aspect ratio of the designs' common extent (equal axes)."""
-    import numpy as np
-    pts = [(p["x"], p["y"]) for res in results if res for lp in res["loops"] for p in lp["points"]]
-    pts += [tuple(b) for res in results if res for b in res.get("base", {}).values()]
-    ratio = 1.0
-    if len(pts) >= 2:
-        span = np.ptp(np.asarray(pts, float), axis=0)
-        if span[1] > 0:
-            ratio = float(np.clip(span[0] / span[1], 0.5, 2.5))
-    return (height * ratio * nc + 0.3, height * nr + 0.8)
-
-
-def _describe(key, label, value, digits) -> str:
-    """``l1.max = 2.438 (-25%)``; an absolute value without its label."""
-    text = f"{key} = {value:.{digits}g}"
-    return text if label.startswith("=") else f"{text} ({label})"
-
-
-def _wrap(text, width):
-    import textwrap
-    return "\n".join(textwrap.wrap(str(text), width)[:6])
 
 
 # ---------------------------------------------------------------- designs
@@ -453,6 +293,40 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     """
     from .fileio import MODEL_BYTES, load_yaml
     from .model import model_from_dict
+    _check_arguments(method, workspace, solver, workers, options)
+    src = str(model)
+    data = load_yaml(src, MODEL_BYTES)                 # read once, under the limits of casws.fileio
+    base_model = model_from_dict(copy.deepcopy(data), source=src)     # validates it, with its messages
+    varies = _varies(vary, data, src)
+    try:
+        workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
+    trace = dict(options)
+    if workspace != "maximal":
+        trace.update(workspace=workspace, phi=phi, phi_range=phi_range)
+    sweep = Sweep(model=base_model.name, source=src, method=method, solver=solver, workspace=workspace,
+                  varies=varies, options={"phi": phi, "phi_range": None if phi_range is None else list(phi_range),
+                                          **options})
+    combos = list(itertools.product(*(v.values for v in varies)))
+    record = _Recorder(sweep, combos, _progress_fn(progress))
+    specs = []
+    for index, values in enumerate(combos):
+        spec = _design_spec(data, src, index, varies, values, record)
+        if spec is not None:
+            specs.append({**spec, "method": method, "solver": solver, "trace": trace})
+    if specs:
+        _run_specs(specs, min(workers or _cpu_count(), max(1, len(specs))), dask, cancel, record)
+    if cancel is not None and cancel.is_set():
+        sweep.stopped = "interrupted"
+    if out is not None:
+        sweep.save(out)
+    return sweep
+
+
+def _check_arguments(method, workspace, solver, workers, options) -> None:
+    """Raise :class:`SweepError` for a bad method, workspace class, solver, trace option or
+    ``workers`` of :func:`run_sweep`, in that order."""
     from .tracing import TraceOptions, trace_workspace
     if method not in METHODS:
         raise SweepError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
@@ -467,9 +341,11 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         raise SweepError(f"unknown trace option {unknown[0]!r} (known: {', '.join(sorted(known))})")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise SweepError(f"--workers: must be a positive integer, got {workers!r}")
-    src = str(model)
-    data = load_yaml(src, MODEL_BYTES)                 # read once, under the limits of casws.fileio
-    base_model = model_from_dict(copy.deepcopy(data), source=src)     # validates it, with its messages
+
+
+def _varies(vary, data, src) -> list:
+    """The :class:`Vary` of each ``KEY=VALUES`` of ``vary`` (a string, a sequence or a mapping of
+    key to values): at least one, each leaf varied once."""
     if isinstance(vary, str):
         vary = [vary]
     elif isinstance(vary, dict):
@@ -480,72 +356,78 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
     for a, b in itertools.combinations(varies, 2):
         if a.path == b.path:
             raise ModelError(src, b.key, f"varied twice (also as {a.key})")
+    return varies
 
-    try:
-        workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
-    except ValueError as exc:
-        raise SweepError(str(exc)) from None
-    trace = dict(options)
-    if workspace != "maximal":
-        trace.update(workspace=workspace, phi=phi, phi_range=phi_range)
 
-    sweep = Sweep(model=base_model.name, source=src, method=method, solver=solver, workspace=workspace,
-                  varies=varies, options={"phi": phi, "phi_range": None if phi_range is None else list(phi_range),
-                                          **options})
-    combos = list(itertools.product(*(v.values for v in varies)))
-    label_combos = list(itertools.product(*(v.labels for v in varies)))
-    sweep.rows = [None] * len(combos)
-    sweep.results = [None] * len(combos)
-    say = _progress_fn(progress)
-    finished = [0]
+class _Recorder:
+    """Puts each finished design's row and result into the sweep and says one line about it.
 
-    def record(index, row, result):
-        values = combos[index]
+    Parameters
+    ----------
+    sweep : Sweep
+        Its ``varies`` are the sweep's; its ``rows`` and ``results`` are set to one None per
+        design here.
+    combos : list of tuple
+        The varied values of every design, in product order.
+    say : callable
+        Takes the progress line.
+    """
+
+    def __init__(self, sweep, combos, say):
+        self.sweep, self.combos, self.say, self.finished = sweep, combos, say, 0
+        self.labels = list(itertools.product(*(v.labels for v in sweep.varies)))
+        sweep.rows = [None] * len(combos)
+        sweep.results = [None] * len(combos)
+
+    def __call__(self, index, row, result):
+        """Record design ``index``: its ``row`` (on top of an error row of its values) and its
+        ``result`` (a ``casws.result/1`` document or None)."""
+        varies, values, labels = self.sweep.varies, self.combos[index], self.labels[index]
         full = _error_row(index, varies, values, "")
         full.update(row)
-        full["labels"] = list(label_combos[index])
-        sweep.rows[index], sweep.results[index] = full, result
-        finished[0] += 1
-        what = ", ".join(_describe(v.key, lab, x, 6) for v, lab, x in zip(varies, label_combos[index], values))
+        full["labels"] = list(labels)
+        self.sweep.rows[index], self.sweep.results[index] = full, result
+        self.finished += 1
+        what = ", ".join(describe(v.key, lab, x, 6) for v, lab, x in zip(varies, labels, values))
         status = (f"area {full['area']:.6g}, {full['components']} components, {full['voids']} voids"
                   if full["complete"] else ("FAILED: " if result is None else "") + full["error"])
-        say(f"[casws sweep {finished[0]}/{len(combos)}] design {index}: {what}: {status} ({full['seconds']:.1f} s)")
+        self.say(f"[casws sweep {self.finished}/{len(self.combos)}] design {index}: {what}: {status} "
+                 f"({full['seconds']:.1f} s)")
 
-    specs = []
-    for index, values in enumerate(combos):
-        d = copy.deepcopy(data)
-        for v, x in zip(varies, values):
-            set_leaf(d, v.path, x)
-        design_src = f"{src} (design {index})"
-        try:
-            model_from_dict(d, source=design_src)      # an invalid design is a row at once, never dispatched
-        except ModelError as exc:
-            record(index, {"error": f"invalid model: {exc.keypath}: {exc.what}"}, None)
-            continue
-        specs.append({"index": index, "data": d, "source": design_src, "method": method, "solver": solver,
-                      "trace": trace})
 
-    n = min(workers or _cpu_count(), max(1, len(specs)))
+def _design_spec(data, src, index, varies, values, record):
+    """The model data of design ``index`` (``data`` with the varied leaves set to ``values``) as
+    ``{"index", "data", "source"}``; None for an invalid design, recorded at once as a row."""
+    from .model import model_from_dict
+    d = copy.deepcopy(data)
+    for v, x in zip(varies, values):
+        set_leaf(d, v.path, x)
+    design_src = f"{src} (design {index})"
+    try:
+        model_from_dict(d, source=design_src)      # an invalid design is a row at once, never dispatched
+    except ModelError as exc:
+        record(index, {"error": f"invalid model: {exc.keypath}: {exc.what}"}, None)
+        return None
+    return {"index": index, "data": d, "source": design_src}
+
+
+def _run_specs(specs, n, dask, cancel, record) -> None:
+    """Trace the designs ``specs`` on ``n`` local processes or on the Dask cluster ``dask``,
+    recording each; with ``cancel`` (shared with the workers), stopped once it is set."""
+    from .interrupt import shared_flag
 
     def done(spec, res):
         record(spec["index"], res["row"], res["result"])
 
-    if specs:
-        from .interrupt import shared_flag
-        with shared_flag(cancel if (dask is not None or n > 1) else None) as flag:
-            flag = cancel if flag is None else flag
-            if flag is not None:
-                for spec in specs:
-                    spec["trace"] = {**spec["trace"], "cancel": flag}
-            if dask is not None:
-                _map_dask(specs, dask, n, done)
-            else:
-                _map_local(specs, n, done, flag)
-    if cancel is not None and cancel.is_set():
-        sweep.stopped = "interrupted"
-    if out is not None:
-        sweep.save(out)
-    return sweep
+    with shared_flag(cancel if (dask is not None or n > 1) else None) as flag:
+        flag = cancel if flag is None else flag
+        if flag is not None:
+            for spec in specs:
+                spec["trace"] = {**spec["trace"], "cancel": flag}
+        if dask is not None:
+            _map_dask(specs, dask, n, done)
+        else:
+            _map_local(specs, n, done, flag)
 
 
 # -------------------------------------------------------------------- CLI
