@@ -31,7 +31,6 @@ import math
 import re
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from .errors import ModelError

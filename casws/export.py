@@ -32,7 +32,7 @@ import sys
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings
-from .fileio import atomic_path, save_figure, write_json, write_text
+from .fileio import atomic_path, write_json, write_text
 from .geometry import shoelace, winding
 
 __all__ = ["FORMATS", "check_export_path", "export", "csv_text", "geojson", "write_dxf", "main"]

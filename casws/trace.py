@@ -8,7 +8,6 @@ take radians, or degrees with a trailing ``deg``, as the model files.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 

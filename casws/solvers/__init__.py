@@ -5,8 +5,9 @@ penalty phases, appendix B) and ``ipopt`` (IPOPT through ``casadi.nlpsol``).
 """
 
 from .base import SolveResult, Solver, available_solvers, get_solver, register
-from . import ipopt  # noqa: F401  (registers "ipopt")
-
-from . import lfopc  # noqa: F401  (registers "lfopc")
+from . import ipopt, lfopc
 
 __all__ = ["SolveResult", "Solver", "available_solvers", "get_solver", "register"]
+
+#: The backends, imported for their registration (each registers its name on import).
+_BACKENDS = (ipopt, lfopc)
