@@ -2,8 +2,9 @@
 
 Data flow::
 
-    models/*.yaml -> model (Manipulator: CasADi graphs) -> problems (NLP objects)
-      -> solvers (lfopc, ipopt) -> tracing (ray, chord, components) -> result (JSON) -> plot / report
+    models/*.yaml -> model (Manipulator: CasADi graphs) -> membership (exact), problems (NLPs)
+      -> solvers (lfopc, ipopt) -> tracing (classify; loops by chord or ray; checks; components)
+      -> result (Workspace, JSON) -> plot / export / gradient / sweep / report / optimize
 
 The names below are imported lazily (PEP 562): importing the package must not
 import ``casws.model`` (or any other module with a command line), otherwise
