@@ -4,8 +4,6 @@ Every test asserts the optimum to a stated tolerance and that LFOPC and IPOPT
 agree; LFOPC's phase-2 handling is checked in both of its cases.
 """
 
-import os
-
 import casadi as ca
 import numpy as np
 import pytest

@@ -178,7 +178,6 @@ def test_backends_trace_the_same_boundary(traced, stem):
     a, b = traced(stem, solver="ipopt"), traced(stem, solver="lfopc")
     assert a.area == pytest.approx(b.area, rel=1e-4)
     diam = a.diameter
-    pa = np.vstack([lp.xy for lp in a.loops])
     for lp in b.loops:
         d = np.min([_dist_to_polyline(lp.xy, q.xy) for q in a.loops], axis=0)
         assert d.max() <= 1e-3 * diam

@@ -13,11 +13,11 @@ import pytest
 import casws
 from casws import trace as trace_cli
 from casws.grid import class_membership
-from casws.model import load_model, model_from_dict
+from casws.model import load_model
 from casws.result import Workspace
 from casws.workspaces import check_spec
 
-from conftest import GOOD_PLATFORM_MODEL, MODELS
+from conftest import MODELS
 
 D = math.radians
 #: Per model: PHI of the constant class and [MIN, MAX] of the inclusive and total classes

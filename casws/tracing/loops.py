@@ -18,7 +18,7 @@ from ..geometry import dist_to_polyline, segment_distances, shoelace
 from .bifurcation import insert_bifurcations
 from .checks import winding_of
 from .options import StopTrace
-from .refine import retrace, runs
+from .refine import retrace_runs
 from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
 from .walk import walk
@@ -183,7 +183,6 @@ def _duplicate(loop, loops, h):
 def _refine_loop(ctx, follower, cr, loop, loops, rounds=2):
     """Re-trace the stretches of a closed loop next to the crossings it leaves unexplained."""
     for _ in range(rounds):
-        pts = loop.points
         xy = loop.xy
         un = np.flatnonzero(cr.unexplained(loops + [loop]))
         if len(un) == 0 or len(xy) < 3:
@@ -197,17 +196,9 @@ def _refine_loop(ctx, follower, cr, loop, loops, rounds=2):
         own = (d[np.arange(len(un)), j] <= 2.0 * ctx.chord) & np.isin(cr.groups[un], touched)
         if not own.any():
             return
-        changed = False
-        for i0, i1 in reversed(runs(j[own], len(pts))):      # from the last: indices stay valid
+        def score_of(i0, i1, j=j, un=un, own=own):
             sel = un[own & (j >= i0) & (j < i1)]
+            return lambda cand: int((~cr.near(np.array([p.u for p in cand]), True, sel)).sum())
 
-            def left(cand, sel=sel):
-                return int((~cr.near(np.array([p.u for p in cand]), True, sel)).sum())
-
-            first = loop.points[0]
-            if retrace(ctx, follower, loop, i0, i1, left):
-                changed = True
-                if loop.points[0] is not first:   # rotated: the other runs' indices moved
-                    break
-        if not changed:
+        if not retrace_runs(ctx, follower, loop, j[own], score_of):
             return

@@ -18,7 +18,7 @@ from ..geometry import rotate, shoelace, unit
 from .bifurcation import insert_bifurcations
 from .walk import walk
 
-__all__ = ["retrace", "runs", "densify"]
+__all__ = ["retrace", "retrace_runs", "runs", "densify"]
 
 
 def retrace(ctx, follower, loop, i0, i1, score) -> bool:
@@ -75,6 +75,21 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
     loop.points = best[1]
     loop.shortest = min(loop.shortest, best[2])
     return True
+
+
+def retrace_runs(ctx, follower, loop, segs, score_of) -> bool:
+    """:func:`retrace` each run of the segments ``segs`` of a closed loop (:func:`runs`), from
+    the last, so that the other runs' indices stay valid; ``score_of(i0, i1)`` gives the score
+    of one run.  A re-trace that rotates the loop ends the pass (the indices moved).
+    Returns whether the loop changed."""
+    changed = False
+    for i0, i1 in reversed(runs(segs, len(loop.points))):
+        first = loop.points[0]
+        if retrace(ctx, follower, loop, i0, i1, score_of(i0, i1)):
+            changed = True
+            if loop.points[0] is not first:
+                break
+    return changed
 
 
 def runs(segs, n):

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..geometry import dist_to_polyline, segment_distances
 from .checks import crossings, lattice_mismatches, segments_off_band
-from .refine import retrace, runs
+from .refine import retrace, retrace_runs, runs
 from .state import TraceLoop
 
 __all__ = ["repair", "merge_slits", "nearest_segment"]
@@ -64,16 +64,14 @@ def repair(ctx, follower, loops, rounds=4):
         changed = False
         for i, segs in todo.items():
             lp = loops[i]
-            lctx = replace(ctx, chord=lp.chord)
-            for i0, i1 in reversed(runs(segs, len(lp.points))):
-                def score(cand, i=i, lp=lp):
+
+            def score_of(i0, i1, i=i, lp=lp):
+                def score(cand):
                     trial = loops[:i] + [TraceLoop(cand, True, lp.chord, lp.kind)] + loops[i + 1:]
                     return _badness(ctx, trial, i, tol)
-                first = lp.points[0]
-                if retrace(lctx, follower, lp, i0, i1, score):
-                    changed = True
-                    if lp.points[0] is not first:    # rotated: the other runs' indices moved
-                        break
+                return score
+
+            changed |= retrace_runs(replace(ctx, chord=lp.chord), follower, lp, sorted(segs), score_of)
         if not changed:
             break
     return loops, far
