@@ -198,9 +198,9 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
         t0 = time.perf_counter()
         try:
             model = load_model(job["file"])
-            grid = cc.reference(model, job["workspace"], job["phi"], job["phi_range"], n=grid_n)
-            cmp = cc.compare(model, ws, grid, job["workspace"], job["phi"], job["phi_range"])
+            cmp, n = cc.judge(model, ws, job["workspace"], job["phi"], job["phi_range"], n=grid_n)
             row["check"] = {k: v for k, v in cmp.items() if k != "failed"}
+            row["check"]["grid_n"] = n
             row["failed"] = cmp["failed"]
         except Exception as exc:                # the checker's own failure: reported, never hidden
             row["note"] = f"checker failed: {type(exc).__name__}: {exc}"

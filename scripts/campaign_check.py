@@ -520,3 +520,22 @@ def verdict(status, have_json: bool, complete: bool, failed, timed_out: bool = F
     if not complete:
         return "incomplete"
     return "WRONG" if failed else "correct"
+
+
+#: The checks whose verdict depends on the grid's resolution (the points check is exact).
+GRID_CHECKS = ("area", "hausdorff", "counts")
+#: The finest reference grid :func:`judge` goes to.
+GRID_N_MAX = 1600
+
+
+def judge(model, ws: Workspace, workspace="maximal", phi=None, phi_range=None, n=400) -> tuple:
+    """:func:`compare` against the grid of ``n`` nodes; where only checks that depend on the
+    grid's resolution fail (a sliver or neck the grid does not resolve), again on grids twice
+    as fine, up to :data:`GRID_N_MAX` nodes.  Returns (the comparison, the grid's n)."""
+    while True:
+        grid = reference(model, workspace, phi, phi_range, n=n)
+        cmp = compare(model, ws, grid, workspace, phi, phi_range)
+        failed = cmp["failed"]
+        if not failed or 2 * n > GRID_N_MAX or any(f.split(":")[0] not in GRID_CHECKS for f in failed):
+            return cmp, n
+        n *= 2

@@ -36,10 +36,10 @@ from casws.model import load_model, model_from_dict  # noqa: E402
 DESIGNS = Path(__file__).resolve().parent / "designs"
 MANIFEST = json.loads((DESIGNS / "designs.json").read_text())
 ENTRIES = {e["name"]: e for e in MANIFEST["designs"]}
-#: Reference grid of the traced designs (nodes per axis, tight box); CuikSuite's example needs a
-#: finer one, since at 200 nodes the grid does not resolve the neck between its middle lobes.
-GRID_N = {"cuik-planar-parallel": 400}
-GRID_N_DEFAULT = 200
+#: Reference grid of the traced designs (nodes per axis, tight box); campaign_check.judge doubles
+#: it where only the grid-dependent checks fail (at 200 nodes the grid does not resolve the neck
+#: between the middle lobes of CuikSuite's example).
+GRID_N = 200
 #: CPU seconds a design's whole trace process may take here (the issue's targets: 2 s median, the
 #: CuikSuite example 5 s), and a wall-clock bound for a loaded machine.
 TRACE_CPU_LIMIT, TRACE_TIMEOUT = 10.0, 60.0
@@ -263,7 +263,6 @@ def test_design_against_grid(name, tmp_path):
     e = ENTRIES[name]
     job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
            "phi": None, "phi_range": None}
-    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N.get(name, GRID_N_DEFAULT), tmp_path,
-                           cpu_limit=TRACE_CPU_LIMIT)
+    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, tmp_path, cpu_limit=TRACE_CPU_LIMIT)
     what = row["missing"] if row["verdict"] == "incomplete" else (row["failed"] or [row["note"]])
     assert row["verdict"] == "correct", f"{row['verdict']} after {row['seconds']:.1f} s: {what}"
