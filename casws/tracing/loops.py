@@ -180,9 +180,10 @@ def _duplicate(loop, loops, h):
 
 
 
-def _refine_loop(ctx, follower, cr, loop, loops, rounds=2):
-    """Re-trace the stretches of a closed loop next to the crossings it leaves unexplained."""
-    for _ in range(rounds):
+def _refine_loop(ctx, follower, cr, loop, loops):
+    """Re-trace the stretches of a closed loop next to the crossings it leaves unexplained; each
+    round halves the chord of the runs that still leave some (``refine_halvings`` rounds)."""
+    for _ in range(ctx.options.refine_halvings):
         xy = loop.xy
         un = np.flatnonzero(cr.unexplained(loops + [loop]))
         if len(un) == 0 or len(xy) < 3:

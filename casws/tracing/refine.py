@@ -24,7 +24,7 @@ __all__ = ["retrace", "retrace_runs", "runs", "densify"]
 def retrace(ctx, follower, loop, i0, i1, score) -> bool:
     """Re-trace the stretch pts[i0] -> pts[i1] of a closed loop (indices modulo its length,
     i0 < i1) with chords l/2, l/4, ... (``refine_halvings`` at most, not below half the
-    resolution), l the loop's chord.  The loop takes the new stretch (its points may then
+    resolution), l the chord the stretch was walked with, until one lowers the score.  The loop takes the new stretch (its points may then
     start elsewhere: a stretch through the start is rotated first) and its ``shortest``
     chord; returns whether it changed.
 
@@ -52,7 +52,10 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
     xy = np.array([p.u for p in pts[i0:i1 + 1]] + ([pts[0].u] if i1 >= n else []))
     stretch = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
     stretch = max(stretch, float(np.hypot(*(b.u - a.u))), ctx.h)
-    l = loop.chord
+    # halve the chord the stretch was walked with (a stretch re-traced before is finer than the
+    # loop's chord): a run that still fails after one re-trace is re-traced again, locally
+    seg = stretch / max(1, len(xy) - 1)
+    l = min(loop.chord, 1.5 * seg)
     for _ in range(ctx.options.refine_halvings):
         l *= 0.5
         if l < 0.5 * ctx.h:
@@ -68,8 +71,9 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
         left = score(cand)
         if best is None or left < best[0]:
             best = (left, cand, min(l, res.shortest))
-        if left == 0:
-            break
+        if left < old:
+            break                                  # the first chord that helps: what is left of the
+                                                   # stretch is re-traced on its own (the callers' rounds)
     if best is None or best[0] >= old:
         return False
     loop.points = best[1]

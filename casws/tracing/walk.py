@@ -98,6 +98,10 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
                 if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
                     pts.append(new)
                 return WalkResult(pts, True, shortest=shortest)
+        elif len(pts) >= 3 and (k := _repeats(pts, new, 1e-3 * sctx.chord)) is not None:
+            # the walk found a point it has found before: it runs round a cycle that does not
+            # pass its start (a start on a spur of the loop), which is the loop
+            return WalkResult(pts[k:], True, shortest=shortest)
         elif len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h):
             # (a walk must have left its start before it can close on it)
             k = _closes(pts, new, l, ctx.h)
@@ -106,6 +110,15 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
+
+
+def _repeats(pts, new, tol):
+    """The index of an earlier point of the walk (not the last two) within ``tol`` of the new
+    one, or None."""
+    xy = np.array([p.u for p in pts[:-2]])
+    d = np.hypot(xy[:, 0] - new.u[0], xy[:, 1] - new.u[1])
+    k = int(np.argmin(d))
+    return k if d[k] <= tol else None
 
 
 #: How many of its first segments a walk may close on (a start deep in a cusp is cut off).
