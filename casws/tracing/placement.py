@@ -50,7 +50,7 @@ def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev
         if not r.success:
             continue
         u = problem.decode_u(r.x)
-        if not bracket_ok(u) or not on_boundary(ctx, u):
+        if not bracket_ok(u) or not on_boundary(ctx, u, member=False):
             # converged elsewhere, or to a local solution inside the workspace (a constraint
             # curve that another orientation passes): a failure of this sub-problem
             ctx.runner.n_fail += 1
@@ -79,15 +79,16 @@ def bisect_point(ctx, path, t_out, t_in, s1_new_fn, rounds=30) -> TracePoint:
 _RING = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], axis=1)
 
 
-def on_boundary(ctx, u, radius=None) -> bool:
+def on_boundary(ctx, u, radius=None, member=True) -> bool:
     """Whether u is a boundary point within ``radius`` (default 5 ``ctx.eps``, the solvers'
     accuracy on an envelope over phi): a member within ``ctx.eps``, with a non-member on the
     circle of that radius about it (a least squares can put a corner where its equations
     hold inside the workspace, an NLP a point on a constraint curve that another orientation
-    passes)."""
+    passes).  ``member`` False leaves out the first test (for an NLP's solution, which its
+    solver found feasible)."""
     r = 5.0 * ctx.eps if radius is None else radius
     mem = ctx.membership
-    if not mem.member(u[0:1], u[1:2], slack=ctx.eps)[0]:
+    if member and not mem.member(u[0:1], u[1:2], slack=ctx.eps)[0]:
         return False
     ring = u[None, :] + r * _RING
     return not bool(mem.member(ring[:, 0], ring[:, 1]).all())

@@ -12,6 +12,12 @@ from .options import StopTrace
 __all__ = ["Runner"]
 
 
+#: LFOPC's iteration cap per phase in a trace: a sub-problem it has not solved by then is placed
+#: by exact bisection instead (:mod:`.placement`), at a fraction of the cost of the solver's own
+#: cap (50,000), which 1% of the successful solves of random designs come near.
+LFOPC_MAX_ITER = 20000
+
+
 class Runner:
     """Solve sub-problems with one backend, and keep the counts a result reports.
 
@@ -21,7 +27,10 @@ class Runner:
     """
 
     def __init__(self, solver, options, t0=None):
-        self.solver = get_solver(solver, **dict(options.solver_options))
+        opts = dict(options.solver_options)
+        if solver == "lfopc":
+            opts.setdefault("max_iter", LFOPC_MAX_ITER)
+        self.solver = get_solver(solver, **opts)
         self.options = options
         self.t0 = time.perf_counter() if t0 is None else t0
         self.n_sub = 0
