@@ -18,7 +18,7 @@ from ..geometry import rotate, shoelace, unit
 from .bifurcation import insert_bifurcations
 from .walk import walk
 
-__all__ = ["retrace", "retrace_runs", "runs", "densify"]
+__all__ = ["retrace", "retrace_runs", "runs", "densify", "collapse_spikes"]
 
 
 def retrace(ctx, follower, loop, i0, i1, score) -> bool:
@@ -220,3 +220,25 @@ def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24) -> NormalB
     dev = np.abs(0.5 * (lo + hi)) * reach
     return NormalBrackets(origin=origin, direction=sign[:, None] * nrm, t_in=np.abs(t_a - t_member) * reach,
                           t_out=np.abs(t_b - t_member) * reach, deviation=dev, ok=ok)
+
+
+def collapse_spikes(loop, tol) -> list:
+    """Drop the spikes of a closed loop: stretches that run out and back along the same points
+    (a point whose neighbours are within ``tol`` of each other is the tip of one; it and the
+    returning neighbour go, until none is left).  A spike has no width: the boundary it stands
+    for is narrower than any chord.  Returns the tips dropped."""
+    pts = list(loop.points)
+    tips = []
+    i = 0
+    while len(pts) > 3 and i < len(pts):
+        n = len(pts)
+        a, b = pts[(i - 1) % n].u, pts[(i + 1) % n].u
+        if float(np.hypot(*(a - b))) <= tol:
+            tips.append(pts[i].u.copy())
+            for j in sorted({i, (i + 1) % n}, reverse=True):
+                del pts[j]
+            i = max(i - 2, 0)
+        else:
+            i += 1
+    loop.points = pts
+    return tips

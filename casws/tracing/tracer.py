@@ -19,7 +19,7 @@ from .context import ClassSpec, Problems, TraceContext
 from .loops import trace_loops, unexplained_verdict
 from .options import METHODS, StopTrace, TraceOptions
 from .ray import RayFollower
-from .refine import densify
+from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
 from .runner import Runner
 from .state import TraceLog
@@ -103,6 +103,10 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
         loops, limitations = merge_slits(ctx, follower, loops)
         for lp in loops:
             densify(replace(ctx, chord=lp.chord), follower.name, lp)
+            tips = collapse_spikes(lp, 10.0 * ctx.eps) if lp.closed else []
+            if tips:
+                limitations.append(f"{len(tips)} points of a spike of no width (a loop that ran out and back along "
+                                   f"the same points) dropped, the first at ({tips[0][0]:.6g}, {tips[0][1]:.6g})")
         gone, thin = unexplained_verdict(ctx, cr, loops)
         for msg in gone:
             ctx.log.add(msg)
