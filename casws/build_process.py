@@ -46,6 +46,7 @@ import importlib
 import json
 import os
 import queue
+import select
 import shutil
 import signal
 import subprocess
@@ -203,15 +204,17 @@ class _Lifetime:
     """When the build process ends (:func:`_serve`).
 
     Its run has *ended* once stdin is closed (the run ended, whatever the way, or let it go) or
-    the process that started it is no longer its parent (the run is gone while another process
-    holds the pipe open).  The build process exits when nothing is queued or building and the
-    run has ended, or when it has had nothing to do for ``CASWS_BUILD_IDLE`` seconds (default
-    120: a live run that sends more later gets a new build process), and, whatever is left,
-    ``CASWS_BUILD_DRAIN`` seconds (default 120) after its run ended.
+    the process that started it is no longer its parent and nothing it wrote is left unread (the
+    run is gone while another process holds the pipe open).  Only the thread that reads stdin
+    decides this (:meth:`note_end`): a job the run wrote just before it exited is read, and
+    counted, before the run counts as ended.  The build process exits when nothing is queued or
+    building and the run has ended, or when it has had nothing to do for ``CASWS_BUILD_IDLE``
+    seconds (default 120: a live run that sends more later gets a new build process), and,
+    whatever is left, ``CASWS_BUILD_DRAIN`` seconds (default 120) after its run ended.
     """
 
     def __init__(self, parent: int):
-        self.parent, self.eof = parent, threading.Event()
+        self.parent, self.eof = parent, False
         self.idle, self.drain = _env_seconds("CASWS_BUILD_IDLE", 120.0), _env_seconds("CASWS_BUILD_DRAIN", 120.0)
         self.ended = None
         self.busy = time.monotonic()          # when the last job was queued or finished
@@ -219,9 +222,13 @@ class _Lifetime:
         self.lock = threading.Lock()
         self.current = None                   # the job building
 
-    def run_ended(self) -> bool:
-        if self.ended is None and (self.eof.is_set() or os.getppid() != self.parent):
+    def note_end(self, unread: bool) -> None:
+        """Mark the run ended if stdin is closed, or its parent is gone and ``unread`` is false
+        (nothing is waiting in the pipe); called by the reader only."""
+        if self.ended is None and (self.eof or (not unread and os.getppid() != self.parent)):
             self.ended = time.monotonic()
+
+    def run_ended(self) -> bool:
         return self.ended is not None
 
     def stop(self) -> bool:
@@ -262,37 +269,53 @@ def _serve(parent=None) -> int:
     in order by a thread at idle priority, until nothing is queued or building and no live run is
     attached (:class:`_Lifetime`).
 
-    The main thread, which decides when to end, keeps the normal priority (it sleeps, and so gets
-    the CPU at once when it wakes): an idle-priority process gets next to no CPU on a busy
-    machine, and could then neither notice that its run is gone nor exit.  At the end of the
-    time after the run's end it stops what is still running: the compiler (the build process
-    leads its own process group) and the build folder.
+    The main thread reads stdin and decides when to end; it keeps the normal priority (it sleeps,
+    and so gets the CPU at once when it wakes): an idle-priority process gets next to no CPU on a
+    busy machine, and could then neither notice that its run is gone nor exit.  It reads what is
+    in the pipe before it looks at whether the run is gone, so that the jobs a run sends as it
+    exits are built.  At the end of the time after the run's end it stops what is still running:
+    the compiler (the build process leads its own process group) and the build folder.
     """
     life = _Lifetime(os.getppid() if parent is None else parent)
     jobs: queue.Queue = queue.Queue()
-
-    def read():
-        for line in sys.stdin:
-            path = line.strip()
-            if path:
-                try:
-                    with open(path) as fh:
-                        job = json.load(fh)
-                    life.count(1)
-                    jobs.put(job)
-                except (OSError, ValueError):  # a job file removed or damaged meanwhile: no job
-                    pass
-                finally:
-                    Path(path).unlink(missing_ok=True)
-        life.eof.set()
-    threading.Thread(target=read, daemon=True).start()
     threading.Thread(target=_builder, args=(jobs, life), daemon=True).start()
-    while not life.done():
+    fd, buf = sys.stdin.fileno(), b""
+    while True:
+        unread = not life.eof and bool(select.select([fd], [], [], 0.25)[0])
+        if unread:
+            chunk = os.read(fd, 65536)
+            life.eof = not chunk
+            buf += chunk
+            *lines, buf = buf.split(b"\n")
+            if life.eof:
+                lines.append(buf)
+            for line in lines:
+                _take_job(line.decode(errors="replace").strip(), jobs, life)
+            continue                                  # the pipe again, before anything is decided
+        life.note_end(unread)
+        if life.done():
+            return 0
         if life.stop():
             _abandon(life.current)
             return 0
-        time.sleep(0.25)
-    return 0
+        if life.eof:
+            time.sleep(0.25)
+
+
+def _take_job(path: str, jobs, life) -> None:
+    """Queue the job in the file ``path`` (a line of the build process's stdin) and remove the
+    file; a file removed or damaged meanwhile is no job."""
+    if not path:
+        return
+    try:
+        with open(path) as fh:
+            job = json.load(fh)
+        life.count(1)
+        jobs.put(job)
+    except (OSError, ValueError):
+        pass
+    finally:
+        Path(path).unlink(missing_ok=True)
 
 
 def _abandon(job) -> None:

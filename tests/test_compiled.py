@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -103,10 +104,23 @@ def test_builds_start_after_the_delay_without_a_wait(monkeypatch, fresh_queue):
     bp._SERVER.stdin.close()
 
 
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, not reaped by a container's init, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
 def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
-    """A short run's queued builds go to the build process when it exits, in their at-exit form."""
+    """A short run's queued builds go to the build process when it exits, in their at-exit form,
+    and that process builds them before it exits (even when the run is gone before the build
+    process has read its pipe)."""
     _needs_compiler()
     code = (
+        "import atexit\n"
+        # registered before casws's own handler, so run after it: the build process it started
+        "atexit.register(lambda: print(b._SERVER.pid if b._SERVER else -1, flush=True))\n"
         "import casadi as ca\n"
         "from casws import build_process as b, compiled as c\n"
         "x = ca.SX.sym('x', 2)\n"
@@ -114,14 +128,18 @@ def test_a_run_that_ends_first_leaves_the_at_exit_build(tmp_path):
         "c.start_build([f], 'fn_test_quick', ('-O0',), at_exit=('fn_test_final', ('-O1',)))\n"
         "assert b._SERVER is None\n"                  # nothing started while the run ran
     )
-    env = dict(os.environ, CASWS_CACHE=str(tmp_path), CASWS_BUILD_DELAY="600")
-    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=120)
+    env = dict(os.environ, CASWS_CACHE=str(tmp_path), CASWS_BUILD_DELAY="600", CASWS_BUILD_DRAIN="300")
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=120,
+                         capture_output=True, text=True).stdout
+    pid = int(out.split()[-1])
+    assert pid > 0                                     # the at-exit handler started a build process
+    end = time.monotonic() + 330                       # it ends by itself, at the latest the drain after the run
+    while _alive(pid) and time.monotonic() < end:
+        time.sleep(0.05)
     lib = tmp_path / "fn_test_final.so"
-    for _ in range(12000):
-        if lib.exists():
-            break
-        time.sleep(0.01)
-    assert lib.exists() and not (tmp_path / "fn_test_quick.so").exists()
+    log = tmp_path / "fn_test_final.log"
+    assert lib.exists(), (sorted(p.name for p in tmp_path.iterdir()), log.exists() and log.read_text())
+    assert not (tmp_path / "fn_test_quick.so").exists()
     g = ca.external("sq_exit", str(lib))
     assert float(g(np.array([2.0, -3.5]))) == -6.0
 
