@@ -99,7 +99,8 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
         return cli_error(f"--grid: must be at least 3, got {args.grid}")
-    with Interrupt(quiet=args.quiet) as stop:
+    from .plot_process import PlotProcess
+    with Interrupt(quiet=args.quiet) as stop, PlotProcess() as plotter:      # matplotlib loads meanwhile
         try:
             if args.method == "grid":
                 from .grid import grid_workspace
@@ -115,12 +116,14 @@ def _main(argv=None) -> int:
         except TraceError as exc:
             print(f"casws: trace failed: {exc}", file=sys.stderr)
             return stop.status or 1
-        status = _write(args, ws, design, exports)
+        status = _write(args, ws, design, exports, plotter)
     return status if stop.status is None else stop.status      # 130 (SIGINT), 143 (SIGTERM)
 
 
-def _write(args, ws, design, exports) -> int:
-    """Write the result (complete: --out, --plot, the exports; else the partial result); the status."""
+def _write(args, ws, design, exports, plotter=None) -> int:
+    """Write the result (complete: --out, --plot, the exports; else the partial result); the status.
+    ``plotter``: a :class:`~casws.plot_process.PlotProcess` that draws the figure (else, or when it
+    fails, it is drawn here)."""
     if design is not None and ws.complete:
         from .gradient import GradientError
         try:
@@ -142,7 +145,8 @@ def _write(args, ws, design, exports) -> int:
             print(f"casws: partial export written to {path}", file=sys.stderr)
         return 1
     ws.to_json(args.out)
-    ws.save_plot(args.plot)
+    if plotter is None or not plotter.save(args.out, args.plot):
+        ws.save_plot(args.plot)
     for path in exports:
         export(ws, path)
     if not args.quiet:

@@ -1,0 +1,107 @@
+"""The figure of a result, drawn by a second process that gets ready while the run traces.
+
+Importing matplotlib and drawing a workspace take about a second of a
+``python -m casws.trace`` run, as much as tracing a small design.  So the
+command starts ``python -m casws.plot_process`` before it traces: that
+interpreter imports matplotlib on the other core meanwhile, then waits for one
+request on stdin (a JSON line ``{"result": PATH, "png": PATH}``), reads the
+result that the run has written (:meth:`casws.result.Workspace.from_json`),
+saves its figure (:meth:`~casws.result.Workspace.save_plot`) and answers ``ok``
+(or ``error: <why>``) on stdout.  :class:`PlotProcess` is the run's side;
+when the process cannot be started or fails, the run draws the figure itself,
+so that the figure never depends on it.  The process exits after its one
+request, or as soon as its stdin is closed (the run ended or was stopped).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+__all__ = ["PlotProcess"]
+
+
+class PlotProcess:
+    """The run's side of the plotting process (module docstring).
+
+    Parameters
+    ----------
+    timeout : float
+        Longest wait for the figure, in seconds, before the run draws it itself.
+    """
+
+    def __init__(self, timeout: float = 60.0):
+        self.timeout = timeout
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parent.parent)      # this casws, even if not installed
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ResourceWarning)
+                self.proc = subprocess.Popen([sys.executable, "-m", "casws.plot_process"], stdin=subprocess.PIPE,
+                                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+        except OSError:
+            self.proc = None
+
+    def save(self, result_path, png_path) -> bool:
+        """Ask for the figure of the result written at ``result_path``, saved to ``png_path``;
+        True when the process saved it."""
+        if self.proc is None:
+            return False
+        try:
+            self.proc.stdin.write(json.dumps({"result": str(result_path), "png": str(png_path)}) + "\n")
+            self.proc.stdin.close()
+            ready = select.select([self.proc.stdout], [], [], self.timeout)[0]
+            answer = self.proc.stdout.readline().strip() if ready else ""
+            self.proc.wait(timeout=5)
+        except (OSError, ValueError, subprocess.TimeoutExpired):
+            answer = ""
+        self.close()
+        return answer == "ok"
+
+    def close(self) -> None:
+        """End the process (a run that draws nothing, or one that gave up waiting)."""
+        if self.proc is None:
+            return
+        try:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+            for f in (self.proc.stdin, self.proc.stdout):
+                f.close()
+        except (OSError, ValueError, subprocess.TimeoutExpired):
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _serve() -> int:
+    """The plotting process: matplotlib first, then one request (module docstring)."""
+    import importlib
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg"):    # the slow imports, first
+        importlib.import_module(name)
+    from .result import Workspace
+    line = sys.stdin.readline()
+    if not line.strip():
+        return 0                                   # the run closed the pipe: nothing to draw
+    try:
+        req = json.loads(line)
+        Workspace.from_json(req["result"]).save_plot(req["png"])
+    except Exception as exc:  # noqa: BLE001 - the run draws the figure itself
+        print(f"error: {type(exc).__name__}: {exc}", flush=True)
+        return 1
+    print("ok", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_serve())

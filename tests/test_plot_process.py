@@ -1,0 +1,49 @@
+"""casws.plot_process: the figure drawn by the second process is the run's own figure, and the
+run draws it itself when that process fails."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from casws import trace as trace_cli
+from casws.plot_process import PlotProcess
+
+from conftest import MODELS
+
+
+def _pixels(path):
+    import matplotlib.image
+    return np.asarray(matplotlib.image.imread(str(path)))
+
+
+def test_plot_process_draws_the_runs_figure(tmp_path):
+    """A traced two-leg result: the PNG of the plotting process (from the written JSON) has the
+    pixels of the PNG drawn in the run from the result in memory, and so has the command's."""
+    from casws.model import load_model
+    from casws.tracing import trace_workspace
+    ws = trace_workspace(load_model(MODELS / "two_leg_L3.yaml"), solver="ipopt")
+    out = tmp_path / "r.json"
+    ws.to_json(out)
+    ws.save_plot(tmp_path / "here.png")
+    with PlotProcess() as pp:
+        assert pp.save(out, tmp_path / "there.png")
+    a, b = _pixels(tmp_path / "here.png"), _pixels(tmp_path / "there.png")
+    assert a.shape == b.shape and np.array_equal(a, b)
+    assert trace_cli.main([str(MODELS / "two_leg_L3.yaml"), "--solver", "ipopt", "--out", str(tmp_path / "c.json"),
+                           "--plot", str(tmp_path / "cli.png"), "--quiet"]) == 0
+    assert np.array_equal(_pixels(tmp_path / "cli.png"), a)
+
+
+def test_plot_process_failure_is_false_and_leaves_nothing(tmp_path):
+    """A result it cannot read: save() says False (the run then draws the figure itself), and the
+    process has ended."""
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    pp = PlotProcess()
+    assert pp.save(bad, tmp_path / "x.png") is False
+    assert not (tmp_path / "x.png").exists()
+    assert pp.proc.poll() is not None
+    # closing a process that never got a request ends it too
+    pp2 = PlotProcess()
+    pp2.close()
+    assert pp2.proc.poll() is not None
