@@ -347,12 +347,12 @@ class Manipulator:
             return ca.SX.nan()
         return ca.det(a)    # A does not depend on v
 
-    def collinearity_expr(self, u, w):
+    def collinearity_expr(self, u, w, theta=None):
         """a_i . b_i of (3.23) per leg: a_i along leg i, b_i perpendicular to the line
         from leg i's platform joint to P; zero when leg i is collinear with P."""
-        pts = self.platform_points_expr(u, w)
+        pts = self.platform_points_expr(u, w, theta)
         out = []
-        for leg, d in zip(self.legs, self.leg_vectors_expr(u, w)):
+        for leg, d in zip(self.legs, self.leg_vectors_expr(u, w, theta)):
             r = u - pts[leg.platform]                 # platform joint -> P
             b = ca.vertcat(-r[1], r[0])               # perpendicular to it
             out.append(ca.dot(d, b))

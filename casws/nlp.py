@@ -156,6 +156,11 @@ class Problem:
             p[sl] = np.asarray(val, dtype=float).reshape(-1)
         return p
 
+    def default_p(self) -> np.ndarray:
+        """The parameter vector of :attr:`pdefault`, zero where a piece has no default."""
+        return self.pack(**{k: np.zeros(sl.stop - sl.start) for k, sl in self.pindex.items()
+                            if k not in self.pdefault})
+
     @cached_property
     def _fg_fast(self) -> FastCall:
         return FastCall(self.fg)

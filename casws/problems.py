@@ -8,6 +8,13 @@ L = ``model.length_scale``; length margins are divided by L too, angles stay
 in radians.  Use :func:`encode` / :func:`decode` (or the problem's ``index``
 and ``scale``) to convert.
 
+Every number of the model (joint coordinates, leg, joint and orientation limits,
+and L) enters the graphs as an entry of the parameter ``design`` (appended to p,
+default the model's values; :func:`design_vector`), not as a constant: two
+designs with the same structure (legs, which joint limits, orientation limits)
+then have the same graphs, so that a compiled solver kernel (LFOPC's, in the
+cache of :mod:`casws.compiled`) built for one serves the other.
+
 Builders
 --------
 ray_problem          Problem (i)/(a) (2.2.3, 4.2.3) and its minimizing form for voids (2.2.7)
@@ -20,6 +27,7 @@ pi_point_problem     the least squares for a P-I point (4.2.6)
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi as ca
@@ -29,9 +37,88 @@ from .nlp import Problem
 
 __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "bifurcation_family",
            "bifurcation_weights", "nearest_problem", "pi_point_problem", "crossing_family",
-           "encode", "decode", "decode_u", "decode_w", "model_constraints"]
+           "encode", "decode", "decode_u", "decode_w", "model_constraints", "design_vector"]
 
 TWO_PI = 2.0 * np.pi
+
+
+class _Numbers:
+    """Every number of a model's graphs (its :class:`~casws.manipulator.Geometry`) as an entry of
+    one vector, in a fixed order: platform joints (x, y; :meth:`platform_order`), leg base
+    joints (x, y), leg minima,
+    leg maxima, both sides of each joint limit (an open side as -pi or pi, the value
+    :meth:`~casws.manipulator.Manipulator.margin_expr` gives it), the orientation limits.  The hook
+    ``geometry(model, theta)`` of :meth:`casws.manipulator.Manipulator.with_parameters`."""
+
+    def __init__(self, model):
+        g = model.geometry()
+        keys, vals = [], []
+        for n in self.platform_order(model):
+            pt = g.platform[n]
+            keys += [f"platform.{n}.x", f"platform.{n}.y"]
+            vals += list(pt)
+        for leg, b in zip(model.legs, g.leg_base):
+            keys += [f"{leg.name}.base.x", f"{leg.name}.base.y"]
+            vals += list(b)
+        keys += [f"{leg.name}.min" for leg in model.legs] + [f"{leg.name}.max" for leg in model.legs]
+        vals += list(g.leg_min) + list(g.leg_max)
+        for jl, sides in zip(model.joint_limits, g.limits):
+            for side, v, open_end in zip(("min", "max"), sides, (-math.pi, math.pi)):
+                keys.append(f"{jl.angle}.{side}")
+                vals.append(open_end if v is None else v)      # an open side is the end of (-pi, pi] there
+
+        if g.orientation is not None:
+            keys += ["phi.min", "phi.max"]
+            vals += list(g.orientation)
+        self.keys, self.values = tuple(keys), np.array(vals, float)
+
+    @property
+    def n(self) -> int:
+        return len(self.keys)
+
+    @staticmethod
+    def platform_order(model) -> list:
+        """The platform joints in the order the legs first use them, then the others: designs
+        that differ only in which joint each leg ends at (and in their names) get one graph."""
+        used = list(dict.fromkeys(leg.platform for leg in model.legs))
+        return used + [n for n in model.geometry().platform if n not in used]
+
+    def geometry(self, model, theta):
+        """The model's Geometry with its numbers replaced by the entries of ``theta`` (SX, n)."""
+        from .manipulator import Geometry
+        g, it = model.geometry(), iter(range(self.n))
+        take = lambda: theta[next(it)]                                          # noqa: E731
+        platform = {n: (take(), take()) for n in self.platform_order(model)}
+        base = tuple((take(), take()) for _ in g.leg_base)
+        lo, hi = tuple(take() for _ in g.leg_min), tuple(take() for _ in g.leg_max)
+        limits = tuple((take(), take()) for _ in g.limits)
+        orient = None if g.orientation is None else (take(), take())
+        return Geometry(platform=platform, leg_base=base, leg_min=lo, leg_max=hi, limits=limits,
+                        orientation=orient)
+
+
+@lru_cache(maxsize=None)
+def _design(model):
+    """``(gm, theta, L, sym)``: the model whose graphs take its numbers as ``theta``
+    (:class:`_Numbers`), those symbols, the symbol of L, and ``sym = [theta; L]`` (the
+    parameter ``design``)."""
+    numbers = _Numbers(model)
+    sym = ca.SX.sym("design", numbers.n + 1)
+    return model.with_parameters(numbers), sym[:numbers.n], sym[numbers.n], sym
+
+
+def design_vector(model) -> np.ndarray:
+    """The default of every problem's parameter ``design``: the model's numbers and L
+    (:class:`_Numbers`)."""
+    return np.append(_Numbers(model).values, model.length_scale)
+
+
+def _with_design(model, p, pindex, pdefault):
+    """p extended by the parameter ``design`` (the model's numbers, :func:`_design`)."""
+    sym = _design(model)[3]
+    n = p.numel()
+    return (ca.vertcat(p, sym), {**pindex, "design": slice(n, n + sym.numel())},
+            {**pdefault, "design": design_vector(model)})
 
 
 def _vars(model, fixed_w=False):
@@ -41,8 +128,9 @@ def _vars(model, fixed_w=False):
     variable but the symbol returned last, which the builder appends to p as
     parameter ``w``: the problem at a fixed orientation (constant, total and
     dextrous workspaces, :mod:`casws.workspaces`).  Otherwise that symbol is empty.
+    ``u = L z`` with the symbol L of :func:`_design`.
     """
-    L = model.length_scale
+    L = _design(model)[2]
     fixed = bool(fixed_w and model.has_w)
     z = ca.SX.sym("z", 2 + (0 if fixed else model.nw))
     u = L * z[0:2]
@@ -71,14 +159,17 @@ def model_constraints(model, u, w, fixed_w=False):
 
     Returns ``(g, names, gscale)``: g >= 0 when satisfied, length margins
     divided by L (4.2.8); ``gscale`` turns them back into the constraint's own
-    unit.  With ``fixed_w`` the orientation limits (2.3) are left out: phi is a
+    unit.  The model's numbers are the symbols of :func:`_design` (parameter ``design``).
+    With ``fixed_w`` the orientation limits (2.3) are left out: phi is a
     parameter there, checked by the caller, and its constant margins would only
     look active.
     """
+    gm, theta, Ls, _ = _design(model)
+    m = gm.margin_expr(u, w, theta)
     L = model.length_scale
-    m = model.margin_expr(u, w)
     gscale = np.array([L if unit == "length" else 1.0 for unit in model.constraint_units])
-    g, names = m / ca.DM(gscale), model.constraint_names
+    div = ca.vertcat(*[Ls if unit == "length" else 1.0 for unit in model.constraint_units])
+    g, names = m / div, model.constraint_names
     if fixed_w and model.has_w and model.orientation:
         keep = [i for i, n in enumerate(names) if not n.startswith("phi.")]
         g, names, gscale = g[keep], tuple(names[i] for i in keep), gscale[keep]
@@ -111,7 +202,9 @@ def decode_w(model, x):
 
 
 def _problem(model, kind, z, p, f, g_parts, index, pindex, pdefault, meta=None):
-    """Assemble a Problem from (expr, names, lbg, ubg, gscale) parts."""
+    """Assemble a Problem from (expr, names, lbg, ubg, gscale) parts; p gets the parameter
+    ``design`` (:func:`_with_design`)."""
+    p, pindex, pdefault = _with_design(model, p, pindex, pdefault)
     exprs, names, lbg, ubg, gscale = [], [], [], [], []
     for e, n, lo, hi, sc in g_parts:
         exprs.append(e)
@@ -148,11 +241,11 @@ def ray_problem(model, phi_weight: float = 1.0, fixed_w: bool = False) -> Proble
     ``phi_sign`` (default 0); with ``fixed_w`` also ``w``, the orientation (see
     :func:`_vars`; phi_sign then has no effect).
     """
-    L = model.length_scale
+    L, Ls = model.length_scale, _design(model)[2]
     z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 6)
     u0, s, sense, phi_sign = p[0:2], p[2:4], p[4], p[5]
-    d = (u - u0) / L
+    d = (u - u0) / Ls
     reach = ca.dot(d, s)
     f = -sense * reach
     if "w" in index:
@@ -184,12 +277,12 @@ def chord_problem(model, phi_weight: float = 1.0, omega_weight: float = 1.0, fix
     ``phi_sign`` (default 0); with ``fixed_w`` also ``w``, the orientation
     (see :func:`_vars`).
     """
-    L = model.length_scale
+    L, Ls = model.length_scale, _design(model)[2]
     z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 7)
     ub, s1, chord, direction, phi_sign = p[0:2], p[2:4], p[4], p[5], p[6]
-    d = (u - ub) / L                                       # s2 (4.8), scaled
-    lam = chord / L
+    d = (u - ub) / Ls                                      # s2 (4.8), scaled
+    lam = chord / Ls
     alpha = direction * (s1[0] * d[1] - s1[1] * d[0])      # s1 x s2 = alpha z
     # (4.9): omega = acos(s1.s2/|s2|) if alpha >= 0 else 2 pi - acos(...); atan2 gives the
     # same angle with a gradient that stays finite where the acos argument reaches +-1.
@@ -215,13 +308,14 @@ def radiating_problem(model) -> Problem:
     orientation of (2.11), 0 when phi is unlimited).  Decision variables are
     u / L only; residuals are divided by L.
     """
-    L = model.length_scale
+    gm, theta, Ls, _ = _design(model)
     z = ca.SX.sym("z", 2)
-    u = L * z
+    u = Ls * z
     p = ca.SX.sym("p", model.nw)
-    v = model.ik_expr(u, p)
-    vbar = 0.5 * (model.v_min + model.v_max)
-    f = ca.sumsqr((v - ca.DM(vbar)) / L)
+    v = gm.ik_expr(u, p, theta)
+    geo = gm.geometry(theta)
+    vbar = ca.vertcat(*[0.5 * (lo + hi) for lo, hi in zip(geo.leg_min, geo.leg_max)])
+    f = ca.sumsqr((v - vbar) / Ls)
     pindex = {"w": slice(0, model.nw)} if model.has_w else {}
     pdefault = {"w": model.w_bar} if model.has_w else {}
     return _problem(model, "radiating", z, p, f, [], {"u": slice(0, 2)}, pindex, pdefault)
@@ -253,15 +347,15 @@ def bifurcation_problem(model, active, collinear: str | None = None) -> Problem:
 @lru_cache(maxsize=None)
 def _bifurcation_problem(model, active: tuple, collinear: str | None) -> Problem:
     bifurcation_weights(model, active, collinear)        # unknown names: KeyError
-    L = model.length_scale
+    gm, theta, Ls, _ = _design(model)
     z, u, w, index, _ = _vars(model)
     g, names, _ = model_constraints(model, u, w)
     idx = [names.index(n) for n in active]
     f = ca.sumsqr(g[idx]) if idx else ca.SX(0)
     if collinear is not None:
         legs = [leg.name for leg in model.legs]
-        ab = model.collinearity_expr(u, w)[legs.index(collinear)]
-        f = f + (ab / L ** 2) ** 2                         # collinearity term of (3.23)
+        ab = gm.collinearity_expr(u, w, theta)[legs.index(collinear)]
+        f = f + (ab / Ls ** 2) ** 2                         # collinearity term of (3.23)
     p = ca.SX(0, 1)
     return _problem(model, "bifurcation", z, p, f, [], index, {}, {},
                     {"active": active, "collinear": collinear})
@@ -286,7 +380,8 @@ def bifurcation_family(model, fixed_w: bool = False) -> Problem:
     g, names, _ = model_constraints(model, u, w, fixed_w)
     m, nl = len(names), len(model.legs)
     p = ca.SX.sym("p", m + nl)
-    ab = model.collinearity_expr(u, w) / model.length_scale ** 2
+    gm, theta, Ls, _ = _design(model)
+    ab = gm.collinearity_expr(u, w, theta) / Ls ** 2
     f = ca.dot(p[:m], g ** 2) + ca.dot(p[m:], ab ** 2)          # (3.22), (3.23)
     pindex = {"active": slice(0, m), "collinear": slice(m, m + nl)}
     p, pindex, pdefault = _with_w(p, pindex, {"active": np.zeros(m), "collinear": np.zeros(nl)}, wpar)
@@ -314,10 +409,9 @@ def nearest_problem(model, fixed_w: bool = False) -> Problem:
     subject to every model constraint (used to find feasible configurations
     when searching for workspace components).  Parameter ``ut`` (2); with
     ``fixed_w`` also ``w`` (:func:`_vars`)."""
-    L = model.length_scale
     z, u, w, index, wpar = _vars(model, fixed_w)
     p = ca.SX.sym("p", 2)
-    f = ca.sumsqr((u - p[0:2]) / L)
+    f = ca.sumsqr((u - p[0:2]) / _design(model)[2])
     p, pindex, pdefault = _with_w(p, {"ut": slice(0, 2)}, {}, wpar)
     return _problem(model, "nearest", z, p, f, [_model_part(model, u, w, fixed_w)], index, pindex, pdefault)
 
@@ -336,9 +430,8 @@ def pi_point_problem(model, active1: tuple, active2: tuple) -> Problem:
     for n in tuple(active1) + tuple(active2):
         if n not in model.constraint_names:
             raise KeyError(f"unknown constraint {n!r}; known: {', '.join(model.constraint_names)}")
-    L = model.length_scale
     z = ca.SX.sym("z", 4)
-    u = L * z[0:2]
+    u = _design(model)[2] * z[0:2]
     f = ca.SX(0)
     for act, w in ((active1, z[2:3]), (active2, z[3:4])):
         g, names, _ = model_constraints(model, u, w)
@@ -361,9 +454,8 @@ def crossing_family(model) -> Problem:
     """
     if not model.has_w:
         raise ValueError("a crossing at two orientations needs an orientation coordinate")
-    L = model.length_scale
     z = ca.SX.sym("z", 2)
-    u = L * z
+    u = _design(model)[2] * z
     wp = ca.SX.sym("w", 2)
     g1, names, _ = model_constraints(model, u, wp[0:1], True)
     g2, _, _ = model_constraints(model, u, wp[1:2], True)

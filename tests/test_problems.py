@@ -151,7 +151,8 @@ def test_ray_sense_and_phi_sign(two, haug):
             for sign in (0, 1, -1):
                 f, _ = prob.evaluate(x, prob.pack(u0=u0, s=s, sense=sense, phi_sign=sign))
                 assert f == pytest.approx(-sense * reach - sign * weight * phi, rel=EXACT, abs=EXACT)
-    assert ray_problem(haug).pdefault == {"sense": 1.0, "phi_sign": 0.0}
+    d = ray_problem(haug).pdefault
+    assert {k: v for k, v in d.items() if k != "design"} == {"sense": 1.0, "phi_sign": 0.0}
 
 
 @pytest.mark.parametrize("s", RAYS, ids=[f"s=({a:.3f},{b:.3f})" for a, b in RAYS])
@@ -236,13 +237,13 @@ def test_radiating_two_leg(two):
     """||v(u) - v_bar||^2 / L^2 is zero where l1 = 2.75 and l2 = 3 (both mirror images)
     and the sum of squared scaled residuals elsewhere."""
     prob = radiating_problem(two)
-    assert prob.nx == 2 and prob.ng == 0 and prob.npar == 0
+    assert prob.nx == 2 and prob.ng == 0 and set(prob.pindex) == {"design"}
     for u in (U0, U0 * np.array([1, -1])):
-        f, _ = prob.evaluate(u / L1, [])
+        f, _ = prob.evaluate(u / L1, prob.pack())
         assert f == pytest.approx(0.0, abs=1e-24)
     u = np.array([1.0, 2.0])
     expected = ((math.hypot(1, 2) - 2.75) / L1) ** 2 + ((math.hypot(3, 2) - 3.0) / L1) ** 2
-    assert prob.evaluate(u / L1, [])[0] == pytest.approx(expected, rel=EXACT)
+    assert prob.evaluate(u / L1, prob.pack())[0] == pytest.approx(expected, rel=EXACT)
 
 
 def test_radiating_haug_and_w_bar(haug, model_writer):
@@ -250,7 +251,7 @@ def test_radiating_haug_and_w_bar(haug, model_writer):
     parameter is w_bar = 30deg (2.11)."""
     L = haug.length_scale
     prob = radiating_problem(haug)
-    assert prob.nx == 2 and prob.pack().tolist() == [0.0]
+    assert prob.nx == 2 and prob.pack()[prob.pindex["w"]].tolist() == [0.0]
     vbar = [(math.sqrt(2) + 2) / 2, (math.sqrt(2) + 2) / 2, (1 + math.sqrt(3)) / 2]
     x, y = 1.0, 1.4
     for phi in (0.0, 0.3):
@@ -260,7 +261,8 @@ def test_radiating_haug_and_w_bar(haug, model_writer):
         assert prob.evaluate(np.array([x, y]) / L, prob.pack(w=phi))[0] == pytest.approx(expected, rel=EXACT)
     path = model_writer.variant("orientation: [-90deg, 90deg]", "orientation: [0deg, 60deg]")
     m = load_model(path)
-    assert radiating_problem(m).pack().tolist() == pytest.approx([math.pi / 6], rel=EXACT)
+    rp = radiating_problem(m)
+    assert rp.pack()[rp.pindex["w"]].tolist() == pytest.approx([math.pi / 6], rel=EXACT)
 
 
 # ========================================================== bifurcation (2.20), (3.22), (3.23)
@@ -269,19 +271,19 @@ def test_bifurcation_haug_111(haug):
     sum of the squared scaled margins (angles in radians, lengths / L)."""
     L = haug.length_scale
     prob = bifurcation_problem(haug, ("l1.max", "l2.max", "l3.max"))
-    assert prob.ng == 0 and prob.npar == 0
-    assert prob.evaluate(encode(haug, (1.0, math.sqrt(3)), 0.0), [])[0] == pytest.approx(0.0, abs=1e-24)
+    assert prob.ng == 0 and set(prob.pindex) == {"design"}
+    assert prob.evaluate(encode(haug, (1.0, math.sqrt(3)), 0.0), prob.pack())[0] == pytest.approx(0.0, abs=1e-24)
     x, y, phi = 0.9, 1.6, 0.1
     c, s = math.cos(phi), math.sin(phi)
     v = [math.hypot(x - c + 1, y - s), math.hypot(x - c - 1, y - s), math.hypot(x + c - 2, y + s)]
     expected = ((2 - v[0]) / L) ** 2 + ((2 - v[1]) / L) ** 2 + ((math.sqrt(3) - v[2]) / L) ** 2
-    assert prob.evaluate(encode(haug, (x, y), phi), [])[0] == pytest.approx(expected, rel=EXACT)
+    assert prob.evaluate(encode(haug, (x, y), phi), prob.pack())[0] == pytest.approx(expected, rel=EXACT)
     # an angle constraint enters unscaled: xi3 = 0 at the (111) point, so xi3.max's margin is pi/2
     prob = bifurcation_problem(haug, ("l1.max", "xi3.max"))
-    assert prob.evaluate(encode(haug, (1.0, math.sqrt(3)), 0.0), [])[0] == pytest.approx((math.pi / 2) ** 2, rel=1e-12)
+    assert prob.evaluate(encode(haug, (1.0, math.sqrt(3)), 0.0), prob.pack())[0] == pytest.approx((math.pi / 2) ** 2, rel=1e-12)
     # the active set may come as a list or a set (e.g. from a solver's active names)
     for active in (["l1.max", "l2.max", "l3.max"], {"l3.max", "l1.max", "l2.max"}, ("l1.max", "l2.max", "l3.max", "l1.max")):
-        f, _ = bifurcation_problem(haug, active).evaluate(encode(haug, (x, y), phi), [])
+        f, _ = bifurcation_problem(haug, active).evaluate(encode(haug, (x, y), phi), prob.pack())
         assert f == pytest.approx(expected, rel=EXACT)
     assert bifurcation_problem(haug, ["l1.max", "l2.max"]) is bifurcation_problem(haug, ("l1.max", "l2.max"))
     with pytest.raises(KeyError):
@@ -302,11 +304,11 @@ def test_bifurcation_two_leg_annulus_intersection(two, active, r1, r2):
     prob = bifurcation_problem(two, active)
     u = circles(r1, r2)
     for point in (u, u * np.array([1, -1])):
-        assert prob.evaluate(point / L1, [])[0] == pytest.approx(0.0, abs=1e-24)
+        assert prob.evaluate(point / L1, prob.pack())[0] == pytest.approx(0.0, abs=1e-24)
     # off the point: ((|u| - r1)/L)^2 + ((|u - B| - r2)/L)^2
     q = u + np.array([0.05, -0.1])
     expected = ((np.linalg.norm(q) - r1) / L1) ** 2 + ((math.hypot(q[0] - XB, q[1]) - r2) / L1) ** 2
-    assert prob.evaluate(q / L1, [])[0] == pytest.approx(expected, rel=1e-12)
+    assert prob.evaluate(q / L1, prob.pack())[0] == pytest.approx(expected, rel=1e-12)
 
 
 def collinear_leg3_pose():
@@ -351,11 +353,11 @@ def test_bifurcation_collinear_323(haug):
     L = haug.length_scale
     P, phi = collinear_leg3_pose()
     prob = bifurcation_problem(haug, ("l1.max", "l3.max"), collinear="l3")
-    assert prob.evaluate(encode(haug, P, phi), [])[0] == pytest.approx(0.0, abs=1e-24)
+    assert prob.evaluate(encode(haug, P, phi), prob.pack())[0] == pytest.approx(0.0, abs=1e-24)
     # without the collinearity term the same active set is also zero there; with another leg it is not
-    assert bifurcation_problem(haug, ("l1.max", "l3.max")).evaluate(encode(haug, P, phi), [])[0] == \
+    assert bifurcation_problem(haug, ("l1.max", "l3.max")).evaluate(encode(haug, P, phi), prob.pack())[0] == \
         pytest.approx(0.0, abs=1e-24)
-    f2 = bifurcation_problem(haug, ("l1.max", "l3.max"), collinear="l2").evaluate(encode(haug, P, phi), [])[0]
+    f2 = bifurcation_problem(haug, ("l1.max", "l3.max"), collinear="l2").evaluate(encode(haug, P, phi), prob.pack())[0]
     assert f2 > 1e-3
     # off the pose: the squared margins plus the squared collinearity term
     x, y, ph = P[0] + 0.05, P[1] - 0.03, phi + 0.02
@@ -364,7 +366,7 @@ def test_bifurcation_collinear_323(haug):
     l3 = math.hypot(x + c - 2, y + s)
     ab3 = -(2 * s - x * s + y * c)
     expected = ((2 - l1) / L) ** 2 + ((math.sqrt(3) - l3) / L) ** 2 + (ab3 / L ** 2) ** 2
-    assert prob.evaluate(encode(haug, (x, y), ph), [])[0] == pytest.approx(expected, rel=1e-12)
+    assert prob.evaluate(encode(haug, (x, y), ph), prob.pack())[0] == pytest.approx(expected, rel=1e-12)
 
 
 # ================================================================ nearest
@@ -407,12 +409,12 @@ def fd_cases():
                  "nearest": dict(ut=(1.0, 1.0)), "radiating": {}}[prob.kind]
             cases.append((f"{model.name}-{prob.kind}", prob, x[: prob.nx], prob.pack(**p)))
     cases.append(("haug-bifurcation", bifurcation_problem(haug, ("l1.max", "l2.max", "xi3.min")),
-                  encode(haug, (0.9, 1.5), 0.2), np.zeros(0)))
+                  encode(haug, (0.9, 1.5), 0.2), None))
     cases.append(("haug-bifurcation-323", bifurcation_problem(haug, ("l1.max", "l3.max"), "l3"),
-                  encode(haug, P + 0.1, phi + 0.1), np.zeros(0)))
+                  encode(haug, P + 0.1, phi + 0.1), None))
     cases.append(("two-bifurcation", bifurcation_problem(two, ("l1.max", "l2.min")), encode(two, (1.0, 2.0)),
-                  np.zeros(0)))
-    return cases
+                  None))
+    return [(n, prob, x, prob.pack() if p is None else p) for n, prob, x, p in cases]
 
 
 FD_CASES = fd_cases()
@@ -443,9 +445,54 @@ def test_bifurcation_family_is_each_bifurcation_problem(haug, two):
             p = fam.pack(**bifurcation_weights(model, active, col))
             for _ in range(5):
                 x = rng.normal(size=fam.nx)
-                f1, f2 = one.evaluate(x, [])[0], fam.evaluate(x, p)[0]
+                f1, f2 = one.evaluate(x, one.pack())[0], fam.evaluate(x, p)[0]
                 assert abs(f1 - f2) <= 1e-13 * max(1.0, abs(f1))
     with pytest.raises(KeyError):
         bifurcation_weights(haug, ("l9.max",))
     with pytest.raises(KeyError):
         bifurcation_weights(haug, ("l1.max",), collinear="l7")
+
+
+# ========================================================== the parameter ``design``
+def _design_models():
+    here = Path(__file__).resolve().parent / "designs"
+    return [load_model(here / f"rd1-{k}-legs.yaml") for k in ("016", "036", "044", "072")]
+
+
+def test_design_parameter_is_the_models_numbers():
+    """Every problem of one design, evaluated with another design's ``design`` vector, is that
+    other design's problem (same f and g to rounding), and designs of one structure (legs from
+    base joints to platform joints, in any order and under any names) share one graph, so one
+    compiled kernel."""
+    from casws.problems import chord_problem, design_vector, nearest_problem, ray_problem
+    from casws.solvers.lfopc.kernel import Kernel
+    from casws.solvers.lfopc.library import FINAL, KernelLibrary
+    models = _design_models()
+    rng = np.random.default_rng(11)
+    for build, extra in ((lambda m: chord_problem(m), dict(ub=(0.2, 0.9), s1=(0.6, 0.8), l=0.3)),
+                         (lambda m: ray_problem(m), dict(u0=(0.3, 0.8), s=(0.8, -0.6))),
+                         (lambda m: nearest_problem(m, fixed_w=True), dict(ut=(1.0, 1.0), w=0.2))):
+        a = build(models[0])
+        for m in models[1:]:
+            b = build(m)
+            assert a.fg.serialize() == b.fg.serialize()
+            pb = b.pack(**extra)
+            assert np.array_equal(pb[b.pindex["design"]], design_vector(m))
+            for _ in range(4):
+                x = rng.normal(size=a.nx)
+                fa, ga = a.evaluate(x, pb)
+                fb, gb = b.evaluate(x, pb)
+                assert fa == pytest.approx(fb, rel=1e-12, abs=1e-12)
+                assert np.allclose(ga, gb, rtol=1e-12, atol=1e-12)
+                # and the margins are those of m's own graphs of numbers (an independent path)
+                u, w = decode(m, x) if a.nx == 3 else (decode(m, np.append(x, 0.0))[0], 0.2)
+                mine = np.asarray(m.functions["margins"](u, [w]), float).reshape(-1)
+                nm = len(mine)
+                unit = np.array([m.length_scale if k == "length" else 1.0 for k in m.constraint_units])
+                assert np.allclose(ga[:nm] * unit, mine,
+                                   rtol=1e-10, atol=1e-10 * m.length_scale)
+    names = {KernelLibrary(Kernel(chord_problem(m))).name(FINAL) for m in models}
+    assert len(names) == 1
+    # another structure (a joint limit) is another graph
+    joints = load_model(Path(__file__).resolve().parent / "designs" / "rd1-045-joints.yaml")
+    assert KernelLibrary(Kernel(chord_problem(joints))).name(FINAL) not in names

@@ -326,8 +326,8 @@ def test_chord_step_near_a_corner(lfopc, ipopt):
     m = load_model(Path(__file__).resolve().parents[1] / "models" / "haug_standard.yaml")
     prob = chord_problem(m)
     x0 = np.array([0.7372093158355609, 1.6817640903073205, -0.226637287536304])
-    p = np.array([0.47442751139606487, 1.0981735749133748, -0.9778694639094424, 0.2092159447878184,
-                  0.03172706138037811, 1.0, 0.0])
+    p = prob.pack(ub=[0.47442751139606487, 1.0981735749133748], s1=[-0.9778694639094424, 0.2092159447878184],
+                  l=0.03172706138037811, direction=1.0, phi_sign=0.0)
     a = lfopc.solve(prob, x0, p)
     b = ipopt.solve(prob, x0, p)
     assert a.success and b.success, (a.message, b.message)

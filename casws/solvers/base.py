@@ -126,15 +126,16 @@ class Solver(ABC):
         """
 
     def solve(self, problem: Problem, x0, p=None, **overrides) -> SolveResult:
-        """Solve ``problem`` from ``x0`` with parameters ``p``; keyword arguments override the
-        backend's options for this call (:meth:`call_options`).
+        """Solve ``problem`` from ``x0`` with parameters ``p`` (default: the problem's
+        :meth:`~casws.nlp.Problem.default_p`); keyword arguments override the backend's
+        options for this call (:meth:`call_options`).
 
         Never raises for a numerical failure: a failed solve is a result
         with ``success=False`` and its reason.
         """
         options = self.call_options(overrides)
         x0 = np.asarray(x0, dtype=float).reshape(-1)
-        p = np.zeros(problem.npar) if p is None else np.asarray(p, dtype=float).reshape(-1)
+        p = problem.default_p() if p is None else np.asarray(p, dtype=float).reshape(-1)
         if x0.size != problem.nx or p.size != problem.npar:
             raise ValueError(f"{problem.kind}: x0 has {x0.size} entries (need {problem.nx}), "
                              f"p has {p.size} (need {problem.npar})")
