@@ -13,8 +13,7 @@ import math
 import numpy as np
 
 __all__ = ["rotate", "unit", "angle_ccw", "line_params", "crosses", "segment_gap", "shoelace", "winding",
-           "segment_distances",
-           "dist_to_polyline"]
+           "inside", "segment_distances", "dist_to_polyline"]
 
 
 def rotate(v, ang):
@@ -100,6 +99,33 @@ def winding(xy, pts) -> np.ndarray:
     up = (a[..., 1] <= 0) & (b[..., 1] > 0) & (cross > 0)
     down = (a[..., 1] > 0) & (b[..., 1] <= 0) & (cross < 0)
     return up.sum(axis=1) - down.sum(axis=1)
+
+
+def inside(xy, pts) -> np.ndarray:
+    """Whether each point of ``pts`` is inside the closed polygon ``xy`` (even-odd rule).
+
+    The crossing rule of :func:`winding` (edges half-open in y), but each edge meets only the
+    points in its band of y, found by sorting: the work grows with the points times the edges
+    that a horizontal line crosses, not times all the edges, so that thousands of points and a
+    polygon of thousands of vertices cost milliseconds.
+    """
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    if len(xy) < 3 or len(pts) == 0:
+        return np.zeros(len(pts), dtype=bool)
+    a, b = xy, np.roll(xy, -1, axis=0)
+    order = np.argsort(pts[:, 1], kind="stable")
+    ys = pts[order, 1]
+    lo = np.searchsorted(ys, np.minimum(a[:, 1], b[:, 1]), "left")       # the points with
+    hi = np.searchsorted(ys, np.maximum(a[:, 1], b[:, 1]), "left")       # ylo <= y < yhi
+    counts = hi - lo
+    edge = np.repeat(np.arange(len(a)), counts)
+    k = np.arange(int(counts.sum())) + np.repeat(lo - (np.cumsum(counts) - counts), counts)
+    pi = order[k]
+    ae, be = a[edge], b[edge]
+    t = (pts[pi, 1] - ae[:, 1]) / (be[:, 1] - ae[:, 1])      # no horizontal edge here: its band is empty
+    hit = ae[:, 0] + t * (be[:, 0] - ae[:, 0]) > pts[pi, 0]   # the crossing is right of the point
+    return np.bincount(pi[hit], minlength=len(pts)) % 2 == 1
 
 
 def segment_distances(pts, a, b) -> np.ndarray:

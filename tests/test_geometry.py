@@ -80,3 +80,24 @@ def test_rotate_and_unit():
     assert rotate(np.array([1.0, 0.0]), math.pi / 2) == pytest.approx([0.0, 1.0], abs=1e-16)
     assert unit(np.array([3.0, 4.0])).tolist() == [0.6, 0.8]
     assert unit(np.zeros(2)).tolist() == [0.0, 0.0]
+
+
+def test_inside_is_the_even_odd_rule_of_winding():
+    """inside() (sorted bands of y) against winding() (every edge for every point) on random star
+    polygons, both orientations, with points at the heights of the vertices (where the half-open
+    rule matters); a point on the boundary itself may go either way."""
+    from casws.geometry import inside
+    rng = np.random.default_rng(5)
+    for n in (3, 7, 60, 400):
+        ang = np.sort(rng.uniform(0, 2 * math.pi, n))
+        r = rng.uniform(0.3, 1.0, n)
+        xy = np.c_[r * np.cos(ang), r * np.sin(ang)]
+        pts = np.vstack([rng.uniform(-1.1, 1.1, (3000, 2)),
+                         np.c_[rng.uniform(-1.1, 1.1, n), xy[:, 1]]])     # at the heights of the vertices
+        for poly in (xy, xy[::-1]):
+            assert np.array_equal(inside(poly, pts), winding(poly, pts) != 0)
+    # a square: the half-open rule puts the lower-left edges in, the upper-right ones out
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    got = inside(sq, [[0.5, 0.5], [1.5, 0.5], [0.5, -0.5], [0.5, 0.0], [0.5, 1.0]])
+    assert got.tolist() == [True, False, False, True, False]
+    assert inside(sq[:2], [[0.5, 0.5]]).tolist() == [False] and inside(sq, np.zeros((0, 2))).size == 0

@@ -17,9 +17,8 @@
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.path import Path as MPath
 
-from ..geometry import line_params
+from ..geometry import inside, line_params
 
 from .classify import BAND
 
@@ -35,8 +34,7 @@ def winding_of(loops, pts) -> np.ndarray:
         xy = lp.xy
         if len(xy) < 3:
             continue
-        inside = MPath(xy).contains_points(pts)
-        w += np.where(inside, 1 if lp.kind == "outer" else -1, 0)
+        w += np.where(inside(xy, pts), 1 if lp.kind == "outer" else -1, 0)
     return w
 
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.path import Path as MPath
 
-from ..geometry import dist_to_polyline, shoelace
+from ..geometry import dist_to_polyline, inside, shoelace
 
 __all__ = ["components", "near_contacts"]
 
@@ -40,7 +39,7 @@ def components(ctx, loops):
             lp.component = num[find(i)]
         else:
             probe = lp.xy[0]
-            around = [j for j in outer if MPath(loops[j].xy).contains_point(probe)]
+            around = [j for j in outer if inside(loops[j].xy, probe)[0]]
             best = min(around, key=lambda j: abs(shoelace(loops[j].xy)), default=None)
             lp.component = num[find(best)] if best is not None else -1
     return contacts
