@@ -6,6 +6,11 @@ hashes the source of the modules that generate them and of every casws
 module they import, directly or not (found by reading their import
 statements, relative imports resolved, imports inside functions
 included), so that a library's cache key changes with any of them.
+
+Reading the imports parses each module (a few ms each, a noticeable part of a short
+run), so they are kept in ``<cache>/sources-imports.json``, keyed by the sha256 of the
+module's source and of the list of casws's module files (which decides whether ``from P
+import a`` names a module): a changed source or a new module file is parsed again.
 """
 
 from __future__ import annotations
@@ -13,6 +18,9 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib.util
+import json
+import os
+import tempfile
 from pathlib import Path
 
 __all__ = ["source_digest", "source_modules"]
@@ -48,6 +56,55 @@ def _casws_imports(name: str, is_pkg: bool, tree: ast.AST) -> list:
     return [m for m in out if m == "casws" or m.startswith("casws.")]
 
 
+_DISK: dict = {}               # the imports read from the disk file, and those found since
+
+
+def _disk_file() -> Path:
+    from .build_process import cache_dir
+    return cache_dir() / "sources-imports.json"
+
+
+def _layout() -> str:
+    """sha256 of the names of casws's module files (memoized with the disk entries)."""
+    if "layout" not in _DISK:
+        root = Path(__file__).resolve().parent
+        names = sorted(str(p.relative_to(root)) for p in root.rglob("*.py"))
+        _DISK["layout"] = hashlib.sha256("\0".join(names).encode()).hexdigest()
+        try:
+            _DISK["entries"] = json.loads(_disk_file().read_text()).get("entries", {})
+        except (OSError, ValueError, AttributeError):
+            _DISK["entries"] = {}
+        _DISK["new"] = False
+    return _DISK["layout"]
+
+
+def _imports(name: str, is_pkg: bool, src: bytes) -> tuple:
+    """:func:`_casws_imports` of a module's source, from the disk file when it is there."""
+    key = hashlib.sha256(src + b"\0" + _layout().encode() + b"\0" + name.encode()).hexdigest()
+    hit = _DISK["entries"].get(key)
+    if not isinstance(hit, list):
+        hit = _casws_imports(name, is_pkg, ast.parse(src))
+        _DISK["entries"][key] = hit
+        _DISK["new"] = True
+    return tuple(hit)
+
+
+def _save_disk() -> None:
+    """Write the imports found in this process to the disk file (atomically; never fails)."""
+    if not _DISK.get("new"):
+        return
+    try:
+        path = _disk_file()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="sources-", suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump({"entries": _DISK["entries"]}, fh)
+        os.replace(tmp, path)
+        _DISK["new"] = False
+    except OSError:
+        pass
+
+
 def _module_source(name: str) -> tuple:
     """``(source, imported casws modules)`` of the module ``name`` (memoized)."""
     hit = _SOURCES.get(name)
@@ -57,7 +114,7 @@ def _module_source(name: str) -> tuple:
             hit = (name.encode(), ())             # pragma: no cover - no source (frozen install)
         else:
             src = _read_source(Path(spec.origin))
-            hit = (src, tuple(_casws_imports(name, spec.submodule_search_locations is not None, ast.parse(src))))
+            hit = (src, _imports(name, spec.submodule_search_locations is not None, src))
         _SOURCES[name] = hit
     return hit
 
@@ -79,6 +136,7 @@ def source_digest(*modules) -> str:
     h = hashlib.sha256()
     for m in source_modules(*modules):
         h.update(m.encode() + b"\0" + _module_source(m)[0] + b"\0")
+    _save_disk()
     return h.hexdigest()
 
 

@@ -180,3 +180,31 @@ def test_library_name_covers_the_code_generator_and_what_is_built(monkeypatch):
             mp.setattr(sources, "_SOURCES", {})
             mp.setattr(sources, "_read_source", lambda p: read(p) + (b"#" if p.resolve() == path else b""))
             assert n != comp.library_name("fn", ("-O2",), (f.serialize(),)), mod.__name__
+
+
+def test_source_imports_kept_on_disk_give_the_same_digest(monkeypatch, tmp_path):
+    """The imports read back from <cache>/sources-imports.json give the digest that parsing
+    gives; a damaged file is parsed again; an edited source has another key (parsed anew, so a
+    new import in it counts)."""
+    from casws import sources
+    from casws.solvers.lfopc.kernel import GENERATORS
+    monkeypatch.setenv("CASWS_CACHE", str(tmp_path))
+    mods = ("casws.compiled", "casws.build_process", *GENERATORS)
+
+    def fresh():
+        monkeypatch.setattr(sources, "_SOURCES", {})
+        monkeypatch.setattr(sources, "_DISK", {})
+        return sources.source_digest(*mods), sources.source_modules(*mods)
+
+    parsed = fresh()
+    assert (tmp_path / "sources-imports.json").exists()
+    assert fresh() == parsed                                   # from the file
+    (tmp_path / "sources-imports.json").write_text("{not json")
+    assert fresh() == parsed
+    # an edited generator that now imports casws.grid: another digest, and grid among the modules
+    path = comp.Path(sys.modules[GENERATORS[0]].__file__).resolve()
+    read = sources._read_source
+    monkeypatch.setattr(sources, "_read_source",
+                        lambda p: read(p) + (b"\nfrom casws import grid\n" if p.resolve() == path else b""))
+    digest, modules = fresh()
+    assert digest != parsed[0] and "casws.grid" in modules and "casws.grid" not in parsed[1]
