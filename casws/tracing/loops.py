@@ -17,7 +17,7 @@ import numpy as np
 from ..geometry import dist_to_polyline, segment_distances, shoelace
 from .bifurcation import insert_bifurcations
 from .checks import winding_of
-from .options import StopTrace
+from .options import GUARANTEE_CELLS, StopTrace
 from .refine import retrace_runs
 from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
@@ -122,6 +122,13 @@ def unexplained_verdict(ctx, cr, loops):
     far = un[d > reach]
     near = un[d <= reach]
     missing, notes = [], []
+    small = _below_guarantee(cr, far)
+    if small.any():
+        p = cr.mid[far[small][0]]
+        notes.append(f"{int(small.sum())} boundary crossings of the classification, on features smaller than the "
+                     f"guarantee ({GUARANTEE_CELLS} h across) away from every traced loop, are not traced (the "
+                     f"first near ({p[0]:.6g}, {p[1]:.6g}))")
+        far = far[~small]
     if len(far):
         p = cr.mid[far[0]]
         missing.append(f"{len(far)} boundary crossings of the classification lie on no traced loop, the first near "
@@ -133,6 +140,24 @@ def unexplained_verdict(ctx, cr, loops):
                      f"({p[0]:.6g}, {p[1]:.6g}))")
     return missing, notes
 
+
+
+def _below_guarantee(cr, idx) -> np.ndarray:
+    """Mask of the crossings ``idx`` whose whole group (:func:`.seeds.crossing_groups`: a
+    connected run of the classification's boundary) is among ``idx`` and spans less than the
+    guarantee: the boundary of a feature too small to contain a disc of ``GUARANTEE_CELLS``
+    cells (one that large has a boundary wider than that; the lattice check stands behind
+    this, since such a feature holds a lattice point that would be on the wrong side)."""
+    out = np.zeros(len(idx), bool)
+    for g in np.unique(cr.groups[idx]):
+        mine = cr.groups[idx] == g
+        if mine.sum() != (cr.groups == g).sum():
+            continue                                    # part of its run is explained: not a whole feature
+        pts = cr.mid[idx[mine]]
+        span = float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
+        if span + 2.0 * cr.h < GUARANTEE_CELLS * cr.h:
+            out |= mine
+    return out
 
 
 def _trace_one(ctx, follower, cr, k, loops):

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS"]
+__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS", "GUARANTEE_CELLS"]
 
 METHODS = ("chord", "ray")
+
+#: A component or void that contains a disc of this many classification cells across is traced.
+GUARANTEE_CELLS = 6
 
 
 class TraceError(RuntimeError):

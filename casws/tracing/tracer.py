@@ -17,7 +17,7 @@ from .classify import classify
 from .components import components, near_contacts
 from .context import ClassSpec, Problems, TraceContext
 from .loops import trace_loops, unexplained_verdict
-from .options import METHODS, StopTrace, TraceOptions
+from .options import GUARANTEE_CELLS, METHODS, StopTrace, TraceOptions
 from .ray import RayFollower
 from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
@@ -27,9 +27,6 @@ from .state import TraceLog
 __all__ = ["trace", "build", "default_chord", "GUARANTEE_CELLS"]
 
 FOLLOWERS = {"chord": ChordFollower, "ray": RayFollower}
-
-#: A component or void that contains a disc of this many classification cells across is traced.
-GUARANTEE_CELLS = 6
 
 #: Most chords the default chord length gives the whole boundary (its length estimated from the
 #: classification's crossings).
