@@ -12,6 +12,9 @@
   in a certified cell, farther than the tolerance from its border, is off the
   boundary (:func:`segments_off_band`).
 * Every loop is a simple polygon and no two loops cross (:func:`crossings`).
+* Every traced void is a bounded region of non-members: no certified path of
+  non-member cells of the classification joins its interior to the outside
+  (:mod:`.pockets`; a pocket traced as a void passes the lattice check).
 """
 
 from __future__ import annotations
