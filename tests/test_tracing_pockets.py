@@ -14,10 +14,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from casws.result import winding
+from casws.tracing import trace_workspace
 from casws.tracing.checks import lattice_mismatches
 from casws.tracing.classify import classify
 from casws.tracing.pockets import certified_outside, open_messages, open_voids
 from casws.tracing.state import TraceLoop, TracePoint
+
+from conftest import MODELS
 
 
 class SlitMembership:
@@ -98,3 +102,18 @@ def test_certified_outside_finds_a_member():
     mem = SlitMembership(0.1)
     ok, k = certified_outside(mem, np.array([[0.0, 3.5], [0.0, 2.0], [0.5, 1.5], [0.0, 0.0]]), 0.05)
     assert not ok and k == 1                      # (0, 2) -> (0.5, 1.5) leaves the slit
+
+
+def test_merlet_M4_centroid_pocket_is_entered(grid_reference):
+    # With a chord of 0.5 the outer loop jumped the slit (0.06 wide) that joins the disc about
+    # D to the outside and the disc was traced as a void, the trace called complete (the
+    # modified ray method did the same with the default chord, in about a minute: this is the
+    # fast case of the same fault).  Now the void is found open and the outer loop re-traced
+    # round the disc.
+    ws = trace_workspace(MODELS / "merlet_M4_centroid.yaml", method="chord", solver="lfopc", chord_length=0.5)
+    assert not (ws.complete and ws.n_voids), "a void joined to the outside, called complete"
+    assert ws.complete, ws.missing
+    assert ws.n_voids == 0 and ws.n_components == 1
+    (outer,) = ws.loops
+    assert winding(outer.xy, np.zeros((1, 2)))[0] == 0            # D, no member, is outside the loop
+    assert ws.area == pytest.approx(grid_reference("merlet_M4_centroid").area, rel=5e-3)

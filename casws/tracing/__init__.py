@@ -31,9 +31,14 @@ The algorithm
    must lie inside the traced region exactly when it is a member, unless the
    contradiction is narrower than the resolution; every traced segment must lie
    in the band; loops must be simple and must not cross.  The stretches that
-   fail are walked again with a shorter chord.  A void joined to the outside
-   through a slit that a chord cut across is re-traced into the slit, or
-   dropped where the slit is narrower than the resolution.
+   fail are walked again with a shorter chord.  A traced void must be a
+   bounded region of non-members (:mod:`.pockets`): one that a path of
+   non-member cells of the classification, certified by the exact membership,
+   joins to the unbounded outside is a pocket of the outside whose slit the
+   outer loop and the void's loop both cut across (the lattice check cannot see
+   that: every point between the two chords is within the tolerance).  The
+   outer loop is re-traced into the slit, round the pocket; where it cannot
+   be, the trace is not complete.
 4. *Assemble* (:mod:`.components`, :mod:`.tracer`).  Outer loops run
    counter-clockwise and voids clockwise (the workspace is always on the
    left); each void belongs to the smallest outer loop about it; outer loops
@@ -79,7 +84,8 @@ pi_points      P-I points (4.2.6)
 refine         local re-traces with a shorter chord
 loops          seeding, walking and refining every loop
 checks         the lattice, band and crossing checks
-repair         re-traces where the checks fail; pockets of the outside
+repair         re-traces where the checks fail; pockets of the outside entered
+pockets        voids verified bounded by the classification's non-member cells
 components     components, voids and contacts
 tracer         the driver and the result
 ============== ==============================================================

@@ -21,7 +21,7 @@ from .walk import walk
 __all__ = ["retrace", "retrace_runs", "runs", "densify", "collapse_spikes"]
 
 
-def retrace(ctx, follower, loop, i0, i1, score) -> bool:
+def retrace(ctx, follower, loop, i0, i1, score, extra=0.0) -> bool:
     """Re-trace the stretch pts[i0] -> pts[i1] of a closed loop (indices modulo its length,
     i0 < i1) with chords l/2, l/4, ... (``refine_halvings`` at most, not below half the
     resolution), l the chord the stretch was walked with, until one lowers the score.  The loop takes the new stretch (its points may then
@@ -33,6 +33,9 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
     score : callable (points of a whole loop) -> int
         What is wrong with a loop near the stretch (the checks' count); an attempt is
         kept when it lowers it.
+    extra : float
+        Length the walk may run beyond three times the stretch's: the boundary of a pocket
+        behind a slit that the stretch cuts across (:func:`.repair.merge_slits`).
 
     """
     pts = loop.points
@@ -62,7 +65,7 @@ def retrace(ctx, follower, loop, i0, i1, score) -> bool:
             break
         lctx = replace(ctx, chord=l)
         mark = ctx.log.checkpoint()
-        steps = int(min(ctx.options.k_max, 3.0 * stretch / l + 20))
+        steps = int(min(ctx.options.k_max, (3.0 * stretch + extra) / l + 20))
         res = walk(lctx, follower, a, steps, end=b.u)
         ctx.log.rollback(mark)                     # a failed attempt is not a result: the checks decide
         if not res.closed:

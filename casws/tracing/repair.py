@@ -2,9 +2,9 @@
 
 :func:`repair` runs the checks of :mod:`.checks` (the lattice, the band, the
 crossings of segments) and re-traces, with a shorter chord, the stretches they
-point at, for a few rounds.  :func:`merge_slits` finds voids that are pockets
-of the outside, reached through a slit that a chord cut across, and re-traces
-the outer loop into the slit.
+point at, for a few rounds.  :func:`merge_slits` takes the voids that a
+certified path of non-member cells joins to the outside (:mod:`.pockets`) and
+re-traces the outer loop into the slit that joins them.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ import numpy as np
 
 from ..geometry import dist_to_polyline, segment_distances
 from .checks import crossings, lattice_mismatches, segments_off_band
-from .refine import retrace, retrace_runs, runs
+from .pockets import open_voids
+from .refine import retrace, retrace_runs
 from .state import TraceLoop
 
 __all__ = ["repair", "merge_slits", "nearest_segment"]
@@ -94,57 +95,48 @@ def _badness(ctx, loops, i, tol):
 
 
 
-def merge_slits(ctx, follower, loops):
-    """Voids that are pockets of the outside: joined to it through a slit that the outer loop
-    cuts across.  The stretch of the outer loop next to such a void is re-traced with a shorter
-    chord until it runs round the void, which is then dropped.  Where the slit is narrower than
-    the resolution the void is dropped all the same (the grid of the resolution sees no void
-    there) and the result says so in its limitations.  Returns the loops and the limitations."""
+def merge_slits(ctx, follower, loops, rounds=3):
+    """Voids that are pockets of the outside (:func:`.pockets.open_voids`): joined to it through a
+    slit that the outer loop and the void's loop both cut across, as a certified path of
+    non-members shows.  The stretch of the outer loop whose chord the path crosses is re-traced
+    with shorter chords, its walk allowed the length of the void's loop besides, and where it
+    then runs round the void the void is dropped.  A pocket the outer loop cannot be made to
+    enter stays: the driver's final check (:func:`.pockets.open_messages`) makes the trace
+    incomplete.  Returns the loops."""
+    for _ in range(rounds):
+        changed, drop = set(), set()
+        for op in [op for op in open_voids(ctx, loops) if op.certified]:
+            hit = [(i, j) for i, j in op.crossed if loops[i].kind == "outer" and loops[i].closed]
+            # one re-trace per outer loop a round: the others' segment indices are stale after it
+            if hit and hit[0][0] not in changed and _enter(ctx, follower, loops, op.void, *hit[0]):
+                changed.add(hit[0][0])
+                drop.add(op.void)
+        if not drop:
+            break
+        loops = [lp for k, lp in enumerate(loops) if k not in drop]
+    return loops
+
+
+
+def _enter(ctx, follower, loops, void, i, j):
+    """Re-trace the outer loop i about its segment j (the chord across the mouth of the pocket
+    traced as void ``void``) until it passes within two cells of every point of the void, a
+    simple polygon; returns whether it does (the loop is changed only then)."""
     h = ctx.classification.h
-    notes = []
-    for v in [lp for lp in loops if lp.kind == "void"]:
-        best = None
-        for o in loops:
-            if o is v or o.kind != "outer" or not o.closed:
-                continue
-            d = dist_to_polyline(v.xy, o.xy, closed=True)
-            k = int(np.argmin(d))
-            if best is None or d[k] < best[0]:
-                best = (float(d[k]), k, o)
-        if best is None or best[0] > 2.0 * max(best[2].chord, 2.0 * h):
-            continue
-        dist, k, o = best
-        p = v.xy[k]
-        oxy = o.xy
-        j = int(np.nanargmin(segment_distances(p[None], oxy, np.roll(oxy, -1, axis=0))[0]))
-        q = _closest_on_segment(p, oxy[j], oxy[(j + 1) % len(oxy)])
-        t = np.linspace(0.0, 1.0, max(3, int(np.ceil(dist / (0.25 * h)))) + 1)[1:-1]
-        line = p[None, :] + t[:, None] * (q - p)[None, :]
-        if ctx.membership.member(line[:, 0], line[:, 1]).any():
-            continue                               # workspace between them: a true void
-        vxy = v.xy
+    o, vxy = loops[i], loops[void].xy
 
-        def score(cand):
-            cxy = np.array([pt.u for pt in cand])
-            return int((dist_to_polyline(vxy, cxy, closed=True) > 2.0 * h).sum())
+    def score(cand):
+        # the void's points the loop leaves out, and, worse than leaving them all, a loop that
+        # crosses itself (a walk that jumped the slit's mouth on the way out and went round again)
+        cxy = np.array([pt.u for pt in cand])
+        far = int((dist_to_polyline(vxy, cxy, closed=True) > 2.0 * h).sum())
+        return far + (len(vxy) + 1) * len(crossings([replace(o, points=cand)]))
 
-        d_seg = segment_distances(vxy, o.xy, np.roll(o.xy, -1, axis=0)).min(axis=0)
-        segs = np.flatnonzero(d_seg <= max(2.0 * o.chord, dist + 2.0 * h))
-        trial = TraceLoop(list(o.points), True, o.chord, o.kind)
-        if len(segs):
-            i0, i1 = runs(segs, len(o.points))[0]
-            retrace(replace(ctx, chord=o.chord), follower, trial, i0, i1, score)
-        if score(trial.points) == 0:
-            o.points, o.shortest = trial.points, min(o.shortest, trial.shortest)
-        else:
-            notes.append(f"a pocket of the outside near ({p[0]:.6g}, {p[1]:.6g}) joins it through a slit "
-                         f"narrower than the resolution; it is taken as part of the outside")
-        loops = [lp for lp in loops if lp is not v]
-    return loops, notes
-
-
-
-def _closest_on_segment(p, a, b):
-    d = b - a
-    t = min(1.0, max(0.0, float(np.dot(p - a, d)) / max(float(np.dot(d, d)), 1e-300)))
-    return a + t * d
+    perimeter = float(np.hypot(*np.diff(np.vstack([vxy, vxy[:1]]), axis=0).T).sum())
+    trial = replace(o, points=list(o.points))
+    i0 = (j - 1) % len(o.points)                 # a segment either side: room to turn into the slit
+    retrace(replace(ctx, chord=o.chord), follower, trial, i0, i0 + 3, score, extra=1.5 * perimeter)
+    if score(trial.points) > 0:
+        return False
+    o.points, o.shortest = trial.points, min(o.shortest, trial.shortest)
+    return True

@@ -18,6 +18,7 @@ from .components import components, near_contacts
 from .context import ClassSpec, Problems, TraceContext
 from .loops import trace_loops, unexplained_verdict
 from .options import GUARANTEE_CELLS, METHODS, StopTrace, TraceOptions
+from .pockets import open_messages
 from .ray import RayFollower
 from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
@@ -97,7 +98,7 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
     try:
         loops, cr = trace_loops(ctx, follower, loops)
         loops, far = repair(ctx, follower, loops)
-        loops, limitations = merge_slits(ctx, follower, loops)
+        loops = merge_slits(ctx, follower, loops)
         for lp in loops:
             densify(replace(ctx, chord=lp.chord), follower.name, lp)
             tips = collapse_spikes(lp, 10.0 * ctx.eps) if lp.closed else []
@@ -135,6 +136,10 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
             p = open_[0].xy[0]
             ctx.log.add(f"{len(open_)} loops did not close within their step budget (K_max = {ctx.options.k_max}), "
                         f"the first from near ({p[0]:.6g}, {p[1]:.6g})")
+        pocket, undecided = open_messages(ctx, loops)
+        for msg in pocket:
+            ctx.log.add(msg)
+        limitations += undecided
         pairs = crossings(loops)
         if pairs:
             i, a, _, _ = pairs[0]
