@@ -28,6 +28,7 @@ import numpy as np
 
 from .options import LfopcOptions
 from .phases import Layout, Outcome, initial_state, lfopc_step, phase_report
+from .projected import kkt, projected_phase, violation
 from .step import NPOps
 
 __all__ = ["BlackboxResult", "minimize", "kkt"]
@@ -79,8 +80,9 @@ class BlackboxResult:
     info: dict = field(default_factory=dict)
 
 
-def _template(L: Layout, lo, hi):
-    """The parameter vector q: per-row weights and bounds of G (an equality where lo == hi)."""
+def _template(L: Layout, lo, hi, o, delta):
+    """The parameter vector q: per-row weights and bounds of G (an equality where lo == hi), and
+    the options ``o`` with DELTA ``delta``."""
     eq = lo == hi
     fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
     blocks = {"wlo": ~eq & fin_lo, "whi": ~eq & fin_hi, "weq": eq, "lo": np.where(fin_lo, lo, 0.0),
@@ -88,6 +90,8 @@ def _template(L: Layout, lo, hi):
     q = np.zeros(L.nq)
     for name, val in blocks.items():
         q[L.qsl(name)] = val
+    q[L.qsl("opts")] = [delta, o.eps_g, o.eps_x, o.max_iter, o.m, o.delta1, o.mu0, o.mu1,
+                        1.0 if o.phase2_unpinned == "keep_f" else 0.0]
     return q
 
 
@@ -122,7 +126,8 @@ def _restore(Gf, x, rows, lo, hi, iters=8):
 
 
 def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, options=None, max_evaluations=200,
-             max_backoff=8, feas_tol=1e-9, callback=None) -> BlackboxResult:
+             max_backoff=8, feas_tol=1e-9, callback=None, final="restore", kkt_tol=1e-5,
+             penalty_phases=True) -> BlackboxResult:
     """Minimize f(x) subject to lbg <= g(x) <= ubg and lbx <= x <= ubx by LFOPC.
 
     Parameters
@@ -149,7 +154,15 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
     feas_tol : float
         Largest violation of a successful final point.
     callback : callable, optional
-        ``callback(x, phase)`` after every step.
+        ``callback(x, phase)`` after every step of the penalty phases.
+    final : {"restore", "project"}
+        ``restore``: the last penalty phase's point pushed onto its active set by Gauss-Newton;
+        ``project``: the projected phase (:mod:`.projected`) from there, feasible points only,
+        until the projected gradient is below ``kkt_tol`` (its status is the run's).
+    kkt_tol : float or array_like
+        The projected gradient of a KKT point, per variable, in the units of f.
+    penalty_phases : bool
+        Phases 0 and 1 (B.6) first; ``final="project"`` and False: the projected phase at x0.
 
     Returns
     -------
@@ -164,33 +177,67 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
     names = tuple(names) + tuple(f"x[{j}].bound" for j in bx)
     L = Layout(n=n, npar=0, mg=len(lo))
     delta = 1.0 if o.delta is None else o.delta
-    q = _template(L, lo, hi)
-    q[L.qsl("opts")] = [delta, o.eps_g, o.eps_x, o.max_iter, o.m, o.delta1, o.mu0, o.mu1,
-                        1.0 if o.phase2_unpinned == "keep_f" else 0.0]
-    grad_f = _Gradients(fun, max_evaluations)
-    S = initial_state(L, x0, o.dt0, o.f_scale)
+    q = _template(L, lo, hi, o, delta)
+    grad_f, S = _Gradients(fun, max_evaluations), initial_state(L, x0, o.dt0, o.f_scale)
     try:
-        grad_f(x0)
+        g0 = grad_f(x0)
     except _Failed:
         return BlackboxResult(x0, False, "evaluation_failed", "f cannot be evaluated at the start", 1, 1, 0, 0,
                               (), float("nan"))
-    S, status, message, backoffs = _iterate(L, S, q, _penalty(L, Gf, grad_f), max_backoff, max_evaluations,
-                                            callback)
+    skip = final == "project" and not penalty_phases
+    if skip:                                # the projected phase from x0, with the objective scale (4.2.8)
+        S[L.idx("done")], S[L.idx("phase")] = 1.0, 0.0
+        S[L.idx("fscale")] = 1.0 / max(1.0, np.linalg.norm(g0) / delta) if o.f_scale == "auto" else o.f_scale
+        status, message, backoffs = "", "", 0
+    else:
+        S, status, message, backoffs = _iterate(L, S, q, _penalty(L, Gf, grad_f), max_backoff, max_evaluations,
+                                                callback)
     out = Outcome.from_state(L, S)
-    info = {"delta": delta, **phase_report(out, o, L.mg > 0, names, lo == hi)}
-    x = out.x
-    if out.finished:
-        rows = np.flatnonzero((lo == hi) | out.alo | out.ahi)
-        x = _restore(Gf, x, rows, lo, hi)
+    info = {"delta": delta, **phase_report(out, o, L.mg > 0, names, lo == hi),
+            **({"phases": [], "phase2": "replaced by the projected phase (no penalty phases)"} if skip else {})}
+    x, active, finished = out.x, out.alo | out.ahi, out.finished
+    if final == "project":
+        x, status, message, finished, active, extra = _project(grad_f, Gf, x, lo, hi, out.fscale, kkt_tol, o,
+                                                                delta, max_backoff)
+        backoffs += extra["backoffs"]
+        info["projected"] = extra
+    elif out.finished:
+        x = _restore(Gf, x, np.flatnonzero((lo == hi) | out.alo | out.ahi), lo, hi)
         status, message = "converged", info.get("phase2", "")
     elif not status:
         status, message = out.stopped()
-    G, _ = Gf(x)
-    viol = float(max(0.0, np.max(lo - G, initial=0.0), np.max(G - hi, initial=0.0)))
-    return BlackboxResult(x=x, success=out.finished and viol <= feas_tol, status=status, message=message,
-                          evaluations=grad_f.evaluations, failures=grad_f.failures, backoffs=backoffs,
-                          iterations=out.iterations, active=tuple(nm for nm, a in zip(names, out.alo | out.ahi) if a),
-                          max_violation=viol, info=info)
+    viol = violation(Gf(x)[0], lo, hi)
+    return BlackboxResult(x, finished and viol <= feas_tol, status, message, grad_f.evaluations, grad_f.failures,
+                          backoffs, out.iterations + info.get("projected", {}).get("iterations", 0),
+                          tuple(nm for nm, a in zip(names, active) if a), viol, info)
+
+
+def _project(grad_f, Gf, x, lo, hi, fscale, kkt_tol, o, delta, max_backoff):
+    """The projected phase (:mod:`.projected`) from x, the point the penalty phases reached (or
+    stopped at: the evaluation cap leaves the phase nothing to evaluate).
+
+    Returns
+    -------
+    x, status, message, finished, active, record
+        The end point, the run's status and message, whether it is a KKT point, the rows active
+        there, and the phase's record (``info["projected"]``).
+    """
+    P = projected_phase(lambda xx: fscale * grad_f(xx), Gf, x, lo, hi, fscale * np.asarray(kkt_tol, float),
+                        delta=delta, dt=o.dt0, m=o.m, delta1=o.delta1, max_iter=o.max_iter,
+                        max_backoff=max_backoff, failed=_Failed, exhausted=StopIteration)
+    G, _ = Gf(P.x)
+    scale = np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
+                                                                                           np.abs(hi), 0)))
+    active = (np.isfinite(lo) & (G - lo <= 1e-8 * scale)) | (np.isfinite(hi) & (hi - G <= 1e-8 * scale))
+    res = None if P.residual is None else float(np.max(np.abs(P.residual)) / fscale)
+    messages = {"converged": f"projected gradient {res:.3g} below the tolerance" if res is not None else "",
+                "max_evaluations": "stopped at the evaluation cap before the projected gradient met its tolerance",
+                "evaluation_failed": f"{max_backoff} consecutive failed evaluations in the projected phase",
+                "infeasible": "no feasible point found by projecting the penalty phases' point",
+                "max_iter": "the projected phase reached max_iter steps"}
+    record = {"status": P.status, "iterations": P.iterations, "backoffs": P.backoffs, "residual": res,
+              "dt": P.dt}
+    return P.x, P.status, messages[P.status], P.status == "converged", active, record
 
 
 class _Gradients:
@@ -274,53 +321,3 @@ def _iterate(L: Layout, S, q, penalty, max_backoff, max_evaluations, callback):
         if callback is not None:
             callback(S[ix].copy(), float(S[L.idx("phase")]))
     return S, status, message, backoffs
-
-
-def kkt(grad, G, J, lo, hi, tol=1e-8):
-    """The KKT residual of min f s.t. lo <= G <= hi at a point: the gradient projected on the
-    cone of the active constraints' normals.
-
-    Multipliers by non-negative least squares on the active rows (|G - bound| <= tol times the
-    bound's scale): grad f = sum_lower lambda grad G - sum_upper lambda grad G, lambda >= 0
-    (equalities free).
-
-    Returns
-    -------
-    dict
-        ``residual`` (the projected gradient, an array), ``norm`` (its largest entry),
-        ``active`` (row indices) and ``multipliers`` (signed: + lower, - upper).
-    """
-    grad = np.asarray(grad, float).reshape(-1)
-    scale = np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
-                                                                                           np.abs(hi), 0)))
-    at_lo = np.isfinite(lo) & (G - lo <= tol * scale)
-    at_hi = np.isfinite(hi) & (hi - G <= tol * scale)
-    rows = np.flatnonzero(at_lo | at_hi)
-    eq = (lo == hi)[rows]
-    sign = np.where(at_lo[rows] & ~eq, 1.0, np.where(eq, 1.0, -1.0))
-    A = (J[rows] * sign[:, None]).T                   # columns: +grad G (lower), -grad G (upper)
-    lam = _nnls(A, grad, free=eq)
-    res = grad - A @ lam
-    return {"residual": res, "norm": float(np.max(np.abs(res), initial=0.0)), "active": rows,
-            "multipliers": lam * sign}
-
-
-def _nnls(A, b, free, iters=200):
-    """min |A lam - b| with lam >= 0 where not ``free`` (projected Gauss-Seidel on the normal
-    equations; the active sets here have a few columns)."""
-    k = A.shape[1]
-    lam = np.zeros(k)
-    if k == 0:
-        return lam
-    H, c = A.T @ A, A.T @ b
-    for _ in range(iters):
-        old = lam.copy()
-        for j in range(k):
-            if H[j, j] <= 0:
-                continue
-            lam[j] += (c[j] - H[j] @ lam) / H[j, j]
-            if not free[j]:
-                lam[j] = max(lam[j], 0.0)
-        if np.max(np.abs(lam - old)) <= 1e-14 * (1 + np.max(np.abs(lam))):
-            break
-    return lam
