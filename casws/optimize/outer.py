@@ -6,16 +6,25 @@ length 1 at the start); each constraint row (the user's and the model's validity
 :meth:`Spec.validity`) is divided by the length of its gradient at the start.
 
 * ``lfopc`` (default): casws's own LFOPC on the black-box objective
-  (:func:`casws.solvers.lfopc.blackbox.minimize`): leap-frog steps on the penalty function,
-  phases 0 and 1; a failed evaluation (an incomplete trace, an invalid model) backs the step
-  off halfway and is recorded.
+  (:func:`casws.solvers.lfopc.blackbox.minimize`) with its projected phase
+  (:mod:`casws.solvers.lfopc.projected`): leap-frog steps on the feasible set, driven by the
+  projected gradient of the area, until that is below half of :data:`KKT_TOL`.  The penalty
+  phases 0 and 1 (B.6) are not run by default (``penalty_phases``): their minimum x*(mu) lies
+  outside the feasible set by about |lambda| / (2 mu) (0.65% over the stroke budget on
+  haug_standard with mu1 = 100), they crawl along the stiff valley of the penalty, one trace
+  per step, and their stopping rule |grad P| <= eps_g is not a first-order test.  A failed
+  evaluation (an incomplete trace, an invalid model) backs the step off halfway and is recorded.
 * ``ipopt``: IPOPT with a limited-memory Hessian, the objective and its gradient a
   ``casadi.Callback`` on the same evaluations; a failed evaluation is NaN, which makes IPOPT's
   line search cut the step.
 
-The end point is evaluated (traced) again if needed and checked: the KKT residual, the
-gradient of the area projected on the cone of the active constraints' normals
-(:func:`casws.solvers.lfopc.blackbox.kkt`), in area per unit parameter, relative to the area.
+The solver's end point is projected onto the feasible set (a design IPOPT ends on may violate
+a constraint by its tolerance), evaluated (traced) if it is new, and the design reported is the
+best feasible one evaluated (:data:`FEAS_TOL`), never an infeasible one.  It is checked: the KKT
+residual, the gradient of the area projected on the cone of the active constraints' normals
+(:func:`casws.solvers.lfopc.blackbox.kkt`), in area per unit parameter, relative to the area;
+``converged`` means the solver converged and that residual is within :data:`KKT_TOL`, else the
+status is ``not_converged`` (or ``infeasible``).
 """
 
 from __future__ import annotations
@@ -25,12 +34,12 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["OuterResult", "maximize_area", "LFOPC_DEFAULTS", "KKT_TOL"]
+__all__ = ["OuterResult", "maximize_area", "LFOPC_DEFAULTS", "KKT_TOL", "FEAS_TOL"]
 
 #: LFOPC's options for the scaled outer problem (a step of at most a tenth of the box, a mild
 #: phase-0 penalty: the constraints are scaled to unit gradients and f to a unit gradient).
 LFOPC_DEFAULTS = {"delta": 0.1, "dt0": 0.5, "mu0": 10.0, "mu1": 100.0, "eps_g": 2e-4, "f_scale": 1.0,
-                  "max_iter": 400}
+                  "max_iter": 400, "final": "project", "penalty_phases": False}
 #: A KKT point: the projected gradient of the area at most this fraction of the area per unit parameter.
 KKT_TOL = 1e-3
 
@@ -47,13 +56,17 @@ class OuterResult:
         Its evaluation.
     start : Evaluation
     success : bool
-        The solver converged and the end point is feasible and a KKT point within :data:`KKT_TOL`.
+        The solver converged and the design reported, the best feasible one evaluated, is a KKT
+        point within :data:`KKT_TOL`.
     status, message : str
     kkt : dict
         ``projected_gradient`` (dA/dkey minus the active constraints' part), ``relative``
         (its largest entry / area), ``active`` (constraint names), ``multipliers``.
     solver : dict
         The solver's own record (phases, iterations, backoffs, IPOPT's return status).
+    feasibility : dict
+        ``tolerance`` (:data:`FEAS_TOL`), ``max_violation`` at the design reported, and whether
+        the solver's own end point was feasible (``end_feasible``, ``end_violation``).
     """
 
     theta: np.ndarray
@@ -64,6 +77,7 @@ class OuterResult:
     message: str
     kkt: dict = field(default_factory=dict)
     solver: dict = field(default_factory=dict)
+    feasibility: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -121,12 +135,16 @@ def _objective(evaluator, S: _Scaled):
 def _run_lfopc(fun, S: _Scaled, x0, options, max_evaluations):
     from ..solvers.lfopc.blackbox import minimize
     n = len(x0)
+    opts = {**LFOPC_DEFAULTS, **(options or {})}
+    flow = {k: opts.pop(k) for k in ("final", "penalty_phases") if k in opts}
+    # the projected phase's KKT test, in the scaled f: half of KKT_TOL (of the area per unit parameter)
+    tol = 0.5 * KKT_TOL * S.span * S.fs
     r = minimize(fun, x0, g=lambda xx: S.g(xx), lbg=S.lbg, ubg=S.ubg, names=S.names, lbx=np.zeros(n),
-                 ubx=np.ones(n), options={**LFOPC_DEFAULTS, **(options or {})}, max_evaluations=max_evaluations)
+                 ubx=np.ones(n), options=opts, max_evaluations=max_evaluations, kkt_tol=tol, **flow)
     rec = {"name": "lfopc", "status": r.status, "message": r.message, "iterations": r.iterations,
            "evaluations": r.evaluations, "failures": r.failures, "backoffs": r.backoffs,
            "active": list(r.active), "max_violation": r.max_violation, "phases": r.info.get("phases", []),
-           "phase2": r.info.get("phase2")}
+           "phase2": r.info.get("phase2"), "projected": r.info.get("projected")}
     return r.x, r.status == "converged", rec
 
 
@@ -263,22 +281,66 @@ def maximize_area(spec, evaluator, solver="lfopc", options=None, max_evaluations
     x0 = S.x(spec.design.theta)
     run = _run_lfopc if solver == "lfopc" else _run_ipopt
     x, converged, rec = run(fun, S, x0, options, max_evaluations)
-    x = np.clip(x, 0.0, 1.0)
-    end = evaluator(S.theta(x))
-    best = end
-    if not end.ok:                                        # the end point itself failed: the best good one
-        good = [e for e in evaluator.history if e.ok and _feasible(S, S.x(e.theta))]
-        best = max(good, key=lambda e: e.area) if good else start
-    kkt = _kkt(spec, S, best) if best.ok else {}
-    feasible = _feasible(S, S.x(best.theta))
-    ok = converged and end.ok and feasible and kkt.get("relative", np.inf) <= KKT_TOL
-    status = "converged" if ok else ("not_kkt" if converged and end.ok and feasible else rec.get("status", "failed"))
-    msg = (f"KKT residual {kkt.get('relative', float('nan')):.2e} of the area per unit parameter "
-           f"(tolerance {KKT_TOL:g})" if kkt else end.message)
-    return OuterResult(theta=best.theta, best=best, start=start, success=bool(ok), status=status, message=msg,
-                       kkt=kkt, solver=rec)
+    end = evaluator(S.theta(_project(S, x)))
+    return _report(spec, S, evaluator, start, end, converged, rec)
 
 
-def _feasible(S: _Scaled, x, tol=1e-7) -> bool:
+def _report(spec, S: _Scaled, evaluator, start, end, converged, rec) -> OuterResult:
+    """The outcome: the best feasible design evaluated (never an infeasible one), its KKT residual,
+    and the status (``converged``: the solver converged and the design reported is a KKT point
+    within :data:`KKT_TOL`; ``not_converged``; ``infeasible``: no feasible design was evaluated)."""
+    good = [e for e in evaluator.history if e.ok and _feasible(S, S.x(e.theta))]
+    feas = {"tolerance": FEAS_TOL, "end_feasible": bool(end.ok and _feasible(S, S.x(end.theta))),
+            "end_violation": _violation(S, S.x(end.theta))}
+    if not good:
+        return OuterResult(theta=start.theta, best=start, start=start, success=False, status="infeasible",
+                           message="no feasible design was evaluated (constraints within "
+                           f"{FEAS_TOL:g} of the box)", solver=rec, feasibility=feas)
+    best = max(good, key=lambda e: e.area)
+    feas["max_violation"] = _violation(S, S.x(best.theta))
+    kkt = _kkt(spec, S, best)
+    ok = bool(converged and kkt["relative"] <= KKT_TOL)
+    what = (f"KKT residual {kkt['relative']:.2e} of the area per unit parameter (tolerance {KKT_TOL:g}) at the "
+            f"best feasible design (evaluation {best.index})")
+    if ok:
+        return OuterResult(best.theta, best, start, True, "converged", what, kkt, rec, feas)
+    why = rec.get("status") or "failed"
+    if converged:
+        why = "the solver converged, but not to a KKT point within the tolerance"
+    elif rec.get("message"):
+        why = f"{why}: {rec['message']}"
+    return OuterResult(best.theta, best, start, False, "not_converged", f"not converged ({why}); {what}", kkt,
+                       rec, feas)
+
+
+#: A feasible design: every constraint row (scaled to a unit gradient in the box-scaled variables)
+#: and every bound within this of its bound, in units of the box.
+FEAS_TOL = 1e-7
+
+
+def _violation(S: _Scaled, x) -> float:
+    """The largest violation of the scaled rows and the box at x."""
     g = np.asarray(S.g(x), float).reshape(-1)
-    return bool(np.all(g >= S.lbg - tol) and np.all(g <= S.ubg + tol) and np.all(x >= -tol) and np.all(x <= 1 + tol))
+    return float(max(np.max(S.lbg - g, initial=0.0), np.max(g - S.ubg, initial=0.0), np.max(-x, initial=0.0),
+                     np.max(x - 1, initial=0.0), 0.0))
+
+
+def _project(S: _Scaled, x):
+    """x projected onto the feasible set (:func:`casws.solvers.lfopc.projected.project` on the rows
+    and the box), x itself when it is feasible."""
+    from ..solvers.lfopc.projected import project
+    n = len(x)
+    xs = ca.SX.sym("x", n)
+    G = ca.vertcat(S.g(xs), xs)
+    F = ca.Function("outer_G", [xs], [G, ca.densify(ca.jacobian(G, xs))])
+
+    def Gf(xx):
+        Gv, Jv = F(xx)
+        return np.asarray(Gv, float).reshape(-1), np.asarray(Jv, float).reshape(-1, n)
+    xp, _ = project(Gf, np.asarray(x, float), np.concatenate([S.lbg, np.zeros(n)]),
+                    np.concatenate([S.ubg, np.ones(n)]))
+    return xp
+
+
+def _feasible(S: _Scaled, x, tol=FEAS_TOL) -> bool:
+    return _violation(S, x) <= tol

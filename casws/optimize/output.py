@@ -53,7 +53,7 @@ def document(spec, problem, result, evaluations, options) -> dict:
     if problem == "area":
         doc.update({"area_start": _num(result.start.area), "area": _num(result.best.area),
                     "gradient": None if result.best.gradient is None else dict(zip(keys, map(float, result.best.gradient))),
-                    "kkt": result.kkt, "solver": result.solver,
+                    "kkt": result.kkt, "feasibility": result.feasibility, "solver": result.solver,
                     "evaluations": len(evaluations),
                     "failed_evaluations": sum(1 for e in evaluations if not e.ok),
                     "iterations": [e.record(keys) for e in evaluations]})
