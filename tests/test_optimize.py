@@ -105,6 +105,26 @@ def test_blackbox_lfopc_backs_off_failed_evaluations():
     assert stuck.status == "evaluation_failed" and not stuck.success and stuck.failures > 8
 
 
+def test_blackbox_projected_phase_evaluates_feasible_points_only():
+    """The same problem with the projected phase instead of the penalty phases: every point
+    evaluated satisfies x + y <= 2 (to 1e-12), and the run stops at a KKT point by its own test."""
+    seen = []
+
+    def fun(x):
+        seen.append(x.copy())
+        return (x[0] - 2) ** 2 + (x[1] - 1) ** 2, np.array([2 * (x[0] - 2), 2 * (x[1] - 1)])
+    r = minimize(fun, [0.0, 0.0], g=lambda x: x[0] + x[1], lbg=[-np.inf], ubg=[2.0], names=["sum"],
+                 options={"delta": 0.3, "f_scale": 1.0}, final="project", penalty_phases=False, kkt_tol=1e-4)
+    assert r.status == "converged" and r.success and r.max_violation <= 1e-12
+    assert r.x == pytest.approx([1.5, 0.5], abs=1e-4) and r.active == ("sum",)
+    assert max(x.sum() for x in seen) <= 2 + 1e-12 and r.evaluations == len(seen) < 60
+    assert r.info["projected"]["residual"] <= 1e-4
+    capped = minimize(fun, [0.0, 0.0], g=lambda x: x[0] + x[1], lbg=[-np.inf], ubg=[2.0],
+                      options={"delta": 0.3, "f_scale": 1.0}, final="project", penalty_phases=False,
+                      kkt_tol=1e-4, max_evaluations=3)
+    assert capped.status == "max_evaluations" and not capped.success
+
+
 def test_evaluator_records_invalid_and_failed_designs():
     spec = build_spec(TWO_LEG, ["l1.min=-10%:+60%", "l1.max=-10%:+10%"])
     ev = Evaluator(spec)
@@ -118,23 +138,67 @@ def test_evaluator_records_invalid_and_failed_designs():
 
 
 # ------------------------------------------------------------------ the two problems
-def test_area_maximization_two_leg_closed_form(tmp_path):
+BUDGET = ["l1.max + l2.max <= 7"]
+TWO_LEG_AREA = annuli_area(2.25, 3.5, 2.25, 3.5, 4.0)     # the closed-form optimum, l1.max = l2.max = 3.5
+
+
+@pytest.fixture(scope="module")
+def ipopt_two_leg(tmp_path_factory):
+    """IPOPT on max area over l1.max, l2.max within 10% with l1.max + l2.max <= 7 (``(out, dir)``)."""
+    out = tmp_path_factory.mktemp("ipopt_two_leg")
+    return run(TWO_LEG, ["l1.max=-10%:+10%", "l2.max=-10%:+10%"], constraints=BUDGET, solver="ipopt", out=out), out
+
+
+@pytest.fixture(scope="module")
+def lfopc_two_leg(tmp_path_factory):
+    """LFOPC (the default outer solver) on the same problem from l1.max = 3.45, l2.max = 3.55, within
+    5% (a start nearer the optimum than the model file's 3.25, 3.75, to keep the test fast)."""
+    root = tmp_path_factory.mktemp("lfopc_two_leg")
+    model = root / "two_leg.yaml"
+    model.write_text(Path(TWO_LEG).read_text().replace("max: 3.25", "max: 3.45").replace("max: 3.75", "max: 3.55"))
+    return run(str(model), ["l1.max=-5%:+5%", "l2.max=-5%:+5%"], constraints=BUDGET, out=root / "out")
+
+
+def test_area_maximization_two_leg_closed_form(ipopt_two_leg):
     """max area over l1.max, l2.max with l1.max + l2.max <= 7: by the closed form the optimum is
     l1.max = l2.max = 3.5 (the arc lengths dA/dl_i.max equal); IPOPT on the traced areas."""
-    out = run(TWO_LEG, ["l1.max=-10%:+10%", "l2.max=-10%:+10%"], constraints=["l1.max + l2.max <= 7"],
-              solver="ipopt", out=tmp_path)
+    out, tmp_path = ipopt_two_leg
     d = out.document
     assert out.success and d["status"] == "converged" and d["schema"] == "casws.optimize/1"
     assert d["optimum"]["l1.max"] == pytest.approx(3.5, abs=1e-3)
-    assert d["area"] == pytest.approx(annuli_area(2.25, 3.5, 2.25, 3.5, 4.0), rel=2e-4)
+    assert d["area"] == pytest.approx(TWO_LEG_AREA, rel=2e-4)
     assert d["kkt"]["relative"] < 1e-3 and d["kkt"]["active"] == ["l1.max + l2.max <= 7"]
     assert d["evaluations"] == len(d["iterations"]) <= 20
+    assert d["feasibility"]["max_violation"] <= 1e-7
     it = d["iterations"][0]
     assert set(it) >= {"theta", "area", "gradient", "trace_seconds", "complete"}
     doc = json.loads((tmp_path / "optimize.json").read_text())
     assert doc["optimum"] == pytest.approx(d["optimum"])
     m = casws.load_model(tmp_path / "optimized.yaml")
     assert m.legs[0].max == pytest.approx(d["optimum"]["l1.max"]) and (tmp_path / "optimize.png").stat().st_size > 0
+
+
+def test_lfopc_outer_loop_ends_feasible_on_the_closed_form(lfopc_two_leg):
+    """LFOPC's outer result: a converged KKT point (relative projected gradient < 1e-3), feasible
+    (every scaled row within FEAS_TOL = 1e-7 of the box; the budget within 1e-7 relative), every
+    design it evaluated feasible, at the closed form (l1.max within 2e-3, the area within 2e-4)."""
+    d = lfopc_two_leg.document
+    assert lfopc_two_leg.success and d["status"] == "converged" and d["kkt"]["relative"] < 1e-3
+    assert d["solver"]["name"] == "lfopc" and d["solver"]["status"] == "converged"
+    assert d["feasibility"]["max_violation"] <= 1e-7 and d["feasibility"]["end_feasible"]
+    assert all(it["theta"]["l1.max"] + it["theta"]["l2.max"] <= 7 * (1 + 1e-7) for it in d["iterations"])
+    assert d["optimum"]["l1.max"] == pytest.approx(3.5, abs=2e-3)
+    assert d["area"] == pytest.approx(TWO_LEG_AREA, rel=2e-4)
+    assert d["evaluations"] <= 16
+
+
+def test_outer_solvers_agree(ipopt_two_leg, lfopc_two_leg):
+    """LFOPC and IPOPT reach the same optimum from different starts: areas within 1e-4 relative,
+    designs within 2e-3."""
+    a, b = lfopc_two_leg.document, ipopt_two_leg[0].document
+    assert a["area"] == pytest.approx(b["area"], rel=1e-4)
+    assert [a["optimum"][k] for k in ("l1.max", "l2.max")] == pytest.approx(
+        [b["optimum"][k] for k in ("l1.max", "l2.max")], abs=2e-3)
 
 
 def test_contain_two_leg_closed_form(tmp_path):
