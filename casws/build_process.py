@@ -310,12 +310,31 @@ def _take_job(path: str, jobs, life) -> None:
     try:
         with open(path) as fh:
             job = json.load(fh)
+        if job.get("dir") not in _SWEPT:
+            _SWEPT.add(job.get("dir"))
+            _remove_stale_builds(Path(job["dir"]))
         life.count(1)
         jobs.put(job)
     except (OSError, ValueError):
         pass
     finally:
         Path(path).unlink(missing_ok=True)
+
+
+_SWEPT: set = set()            # cache folders whose stale build folders this process has removed
+
+
+def _remove_stale_builds(d: Path) -> None:
+    """Remove the build folders ``build-<pid>-*`` of ``d`` whose build process is gone (one
+    killed before it could clean up), so that they do not pile up in the cache."""
+    for tmp in d.glob("build-*-*"):
+        try:
+            pid = int(tmp.name.split("-")[1])
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(tmp, ignore_errors=True)
+        except (ValueError, IndexError, PermissionError, OSError):
+            pass                                   # not ours to judge: a live process, or no pid
 
 
 def _abandon(job) -> None:

@@ -3,6 +3,7 @@ the cache, a failed build says why, and a Swapping function moves to the library
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -208,3 +209,24 @@ def test_source_imports_kept_on_disk_give_the_same_digest(monkeypatch, tmp_path)
                         lambda p: read(p) + (b"\nfrom casws import grid\n" if p.resolve() == path else b""))
     digest, modules = fresh()
     assert digest != parsed[0] and "casws.grid" in modules and "casws.grid" not in parsed[1]
+
+
+def test_build_process_removes_the_build_folders_of_dead_processes(tmp_path):
+    """A build folder left by a build process that is gone is removed when a build process
+    takes its first job in that cache; one of a live process is left alone."""
+    from casws import build_process as bp
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f"build-{dead.pid}-abc"
+    live = tmp_path / f"build-{os.getpid()}-xyz"
+    for d in (stale, live):
+        d.mkdir()
+        (d / "f.c").write_text("int x;")
+    job = tmp_path / "job-1.json"
+    job.write_text(json.dumps({"dir": str(tmp_path), "name": "n", "flags": [], "cc": "cc", "functions": []}))
+    import queue
+    jobs = queue.Queue()
+    bp._SWEPT.discard(str(tmp_path))
+    bp._take_job(str(job), jobs, bp._Lifetime(os.getpid()))
+    assert jobs.qsize() == 1 and not job.exists()
+    assert not stale.exists() and live.exists()
