@@ -47,3 +47,14 @@ def test_plot_process_failure_is_false_and_leaves_nothing(tmp_path):
     pp2 = PlotProcess()
     pp2.close()
     assert pp2.proc.poll() is not None
+
+
+def test_tracing_imports_no_matplotlib():
+    """The trace command and the tracer leave matplotlib to the plotting process (its import is
+    most of what that process saves the run)."""
+    import subprocess
+    import sys
+    code = ("import sys, casws.trace, casws.tracing, casws.solvers.lfopc, casws.solvers.ipopt, casws.model\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -28,9 +28,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.path import Path as MPath
 
-from ..geometry import dist_to_polyline, line_params
+from ..geometry import dist_to_polyline, inside, line_params
 from .checks import winding_of
 from .classify import BAND, OUT
 
@@ -189,13 +188,13 @@ def open_voids(ctx, loops):
     drawn = [lp for lp in loops if len(lp.points) >= 2]
     out = []
     for i in voids:
-        inside = cand[MPath(loops[i].xy).contains_points(c[cand])] if len(cand) else cand
-        if len(inside):
-            d = np.min([dist_to_polyline(c[inside], lp.xy, closed=lp.closed) for lp in drawn], axis=0)
-            inside = inside[d > 2.0 * cls.h]
-        if len(inside) == 0:
+        within = cand[inside(loops[i].xy, c[cand])] if len(cand) else cand
+        if len(within):
+            d = np.min([dist_to_polyline(c[within], lp.xy, closed=lp.closed) for lp in drawn], axis=0)
+            within = within[d > 2.0 * cls.h]
+        if len(within) == 0:
             continue
-        path, start = _certified_path(ctx, nbrs, sources, inside, c)
+        path, start = _certified_path(ctx, nbrs, sources, within, c)
         if start < 0:
             continue                         # the graph does not join it to the outside: bounded
         if path is None:
@@ -257,8 +256,8 @@ def _mouth(loops, void, path, crossed):
         if i != void:
             xy = loops[i].xy
             return 0.5 * (xy[j] + xy[(j + 1) % len(xy)])
-    inside = MPath(loops[void].xy).contains_points(path)
-    k = int(np.argmin(inside)) if not inside.all() else len(path) - 1
+    within = inside(loops[void].xy, path)
+    k = int(np.argmin(within)) if not within.all() else len(path) - 1
     return path[k].copy()
 
 
