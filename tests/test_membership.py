@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from casws.fastcall import FastCall
 from casws.grid import annuli_area, default_bbox
 from casws.membership import Membership, class_window
 from casws.model import load_model, model_from_dict
@@ -35,15 +36,31 @@ def _models():
                                        for n in ("haug_standard", "merlet_M3_centroid", "merlet_M4_C")]
 
 
-def _brute(model, X, Y, quantifier, window, k=20001):
-    """Membership by dense sampling of phi with the model's own margins (the CasADi graph)."""
+def _brute(model, X, Y, quantifier, window, k=20001, chunks=8):
+    """Membership by dense sampling of phi with the model's own margins (the CasADi graph).
+
+    The margins at the ``k`` orientations are evaluated ``chunks`` interleaved subsets at a time
+    (every ``chunks``-th sample), through one mapped Function called by :class:`FastCall` (the
+    ordinary call's numpy conversion cost more than the evaluation); the sampling stops once the
+    answer is known (a feasible orientation for "some", an infeasible one for "every"), so the
+    result is that of all ``k`` samples."""
     f = model.functions["margins"]
     lo, hi = window
     phis = np.linspace(lo, hi, k) if quantifier != "fixed" else np.array([lo])
+    parts = [phis[j::chunks] for j in range(min(chunks, len(phis)))]
+    calls = {}
     out = np.zeros(len(X), bool)
     for i, (x, y) in enumerate(zip(X, Y)):
-        m = np.asarray(f(np.tile([[x], [y]], (1, len(phis))), phis[None, :])).min(axis=0)
-        out[i] = (m >= -1e-9).all() if quantifier == "every" else (m >= -1e-9).any()
+        for part in parts:
+            n = len(part)
+            if n not in calls:
+                calls[n] = (FastCall(f.map(n)), f.size1_out(0))
+            call, rows = calls[n]
+            m = call(np.tile([x, y], n), part)[0].reshape(rows, n, order="F").min(axis=0)
+            ok = (m >= -1e-9).all() if quantifier == "every" else (m >= -1e-9).any()
+            out[i] = ok
+            if ok != (quantifier == "every"):
+                break
     return out
 
 
