@@ -31,9 +31,16 @@ def _closed_form_boundary_distance(xy, r1, R1, r2, R2):
     return np.min(np.abs(np.column_stack([d1 - r1, d1 - R1, d2 - r2, d2 - R2])), axis=1)
 
 
-@pytest.mark.parametrize("method, solver", [("chord", "ipopt"), ("chord", "lfopc"), ("ray", "ipopt"),
-                                           ("ray", "lfopc")])
-@pytest.mark.parametrize("stem", sorted(TWO_LEG))
+#: Each two-leg model by the chord method with both solvers, and by the ray method with one solver
+#: each (both solvers on two_leg_L2, whose lobes touch at a point). The whole model x method x
+#: solver matrix against the exact grid is scripts/compare_reference.py's; tests/test_report.py
+#: traces two_leg_L1 and two_leg_L3 by every method and solver against the closed-form area.
+TWO_LEG_RUNS = [(stem, "chord", solver) for stem in sorted(TWO_LEG) for solver in ("ipopt", "lfopc")] + [
+    ("two_leg_L1", "ray", "lfopc"), ("two_leg_L2", "ray", "ipopt"), ("two_leg_L2", "ray", "lfopc"),
+    ("two_leg_L3", "ray", "ipopt")]
+
+
+@pytest.mark.parametrize("stem, method, solver", TWO_LEG_RUNS)
 def test_two_leg_against_annuli(traced, stem, method, solver):
     r1, R1, r2, R2 = TWO_LEG[stem]
     ws = traced(stem, method=method, solver=solver)
@@ -70,9 +77,15 @@ def test_two_leg_bifurcation_points_are_circle_intersections(traced):
         assert len(p.active) == 2 and len(p.label) == 4 and "-" not in p.label   # e.g. "(10)"
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
-@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M1_centroid", "merlet_M3_centroid",
-                                  "merlet_M3_C_fig5-2", "merlet_M2_C", "merlet_M4_centroid"])
+#: Representative models by the chord method, four per solver, the hardest by both; the whole
+#: model x method x solver matrix is scripts/compare_reference.py's (with the same checks or
+#: stricter ones: every point within 1e-6 D of a non-member, Hausdorff distance both ways).
+CHORD_RUNS = [("merlet_M4_centroid", "ipopt"), ("merlet_M4_centroid", "lfopc"), ("merlet_M2_C", "lfopc"),
+              ("haug_nonconvex", "ipopt"), ("merlet_M3_centroid", "ipopt"), ("merlet_M3_C_fig5-2", "ipopt"),
+              ("haug_standard", "lfopc"), ("merlet_M1_centroid", "lfopc")]
+
+
+@pytest.mark.parametrize("stem, solver", CHORD_RUNS)
 def test_chord_against_grid_reference(traced, grid_reference, stem, solver):
     # merlet_M2_C: with LFOPC a point past a P-I point used to lie 3e-4 of the diameter inside
     # (the on-boundary test below).  merlet_M4_centroid: a slit 0.06 wide joins the disc about
@@ -183,8 +196,13 @@ def test_backends_trace_the_same_boundary(traced, stem):
         assert d.max() <= 1e-3 * diam
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "lfopc"])
-@pytest.mark.parametrize("stem", ["haug_standard", "haug_nonconvex", "merlet_M3_C", "merlet_M3_C_fig5-2"])
+#: The ray method on the models with type (ii) non-convexity, and on haug_nonconvex, two per
+#: solver (merlet_M3_C by both); the rest of the matrix is scripts/compare_reference.py's.
+RAY_RUNS = [("merlet_M3_C", "ipopt"), ("merlet_M3_C", "lfopc"), ("merlet_M3_C_fig5-2", "lfopc"),
+            ("haug_nonconvex", "ipopt")]
+
+
+@pytest.mark.parametrize("stem, solver", RAY_RUNS)
 def test_ray_method_against_grid_reference(traced, grid_reference, stem, solver):
     # merlet_M3_C (a C-shaped workspace, Figure 5-7) and merlet_M3_C_fig5-2 (whose radiating
     # point sees the void first) have type (ii) non-convexity (2.2.4): missed sections must be
