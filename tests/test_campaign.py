@@ -8,7 +8,8 @@ fails) plus CuikSuite's PlanarParallel example; tests/designs/designs.json is th
 manifest for them, so that ``python scripts/campaign.py tests/designs`` runs the same set.
 Designs that today's tracer gets wrong are marked xfail (strict): when one starts passing, the
 mark must go.  The file's time is mostly the dozen traces (today 2-5 s of CPU each, CuikSuite's
-example stopped at the 10 s CPU limit) and their reference grids (n = 200).
+example stopped at the 10 s CPU limit) and their reference grids (n = 200), run two designs at a
+time in worker processes (the design_runs fixture).
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from __future__ import annotations
 import copy
 import json
 import math
+import multiprocessing
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +35,7 @@ import random_designs as rd  # noqa: E402
 
 from casws.grid import grid_workspace  # noqa: E402
 from casws.model import load_model, model_from_dict  # noqa: E402
+from conftest import validate_json_files  # noqa: E402
 
 DESIGNS = Path(__file__).resolve().parent / "designs"
 MANIFEST = json.loads((DESIGNS / "designs.json").read_text())
@@ -257,12 +261,31 @@ def test_cases_cover_the_designs():
     assert sorted(NAMES) == sorted(ENTRIES) and set(XFAIL) <= set(NAMES)
 
 
+@pytest.fixture(scope="module")
+def design_runs(request, tmp_path_factory):
+    """``design_runs[name] -> (future of campaign.run_job's row, its folder)`` for the designs that
+    test_design_against_grid will check, run two at a time in worker processes (spawned: the
+    trace processes and the grid checks of two designs overlap on two cores)."""
+    names = [item.callspec.params["name"] for item in request.session.items
+             if item.module is request.module and getattr(item, "originalname", "") == "test_design_against_grid"]
+    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
+    runs = {}
+    for name in names:
+        e = ENTRIES[name]
+        job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
+               "phi": None, "phi_range": None}
+        folder = tmp_path_factory.mktemp(name)
+        runs[name] = (pool.submit(campaign.run_job, job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, folder,
+                                  cpu_limit=TRACE_CPU_LIMIT), folder)
+    yield runs
+    pool.shutdown(cancel_futures=True)
+
+
 @pytest.mark.parametrize("name", CASES)
-def test_design_against_grid(name, tmp_path):
+def test_design_against_grid(name, design_runs):
     """The whole ``python -m casws.trace`` (chord, LFOPC) of a design, complete and correct against the grid."""
-    e = ENTRIES[name]
-    job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
-           "phi": None, "phi_range": None}
-    row = campaign.run_job(job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, tmp_path, cpu_limit=TRACE_CPU_LIMIT)
+    future, folder = design_runs[name]
+    row = future.result()
+    validate_json_files(folder)            # what the trace wrote follows its schema
     what = row["missing"] if row["verdict"] == "incomplete" else (row["failed"] or [row["note"]])
     assert row["verdict"] == "correct", f"{row['verdict']} after {row['seconds']:.1f} s: {what}"
