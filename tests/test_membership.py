@@ -117,12 +117,14 @@ def test_slack_certificates(workspace, phi, rng):
             disc = r * rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
             out = ~mem.member(C[:, 0], C[:, 1], slack=r)
             inn = mem.member(C[:, 0], C[:, 1], slack=-r)
-            for k in np.flatnonzero(out | inn):
-                P = C[k] + disc
-                got = mem.member(P[:, 0], P[:, 1])
-                assert not (out[k] and got.any())
-                assert not (inn[k] and not got.all())
-                checked += 1
+            ks = np.flatnonzero(out | inn)
+            P = C[ks, None, :] + disc[None]                   # the disc about each of those centres
+            got = mem.member(P[..., 0], P[..., 1])            # (centres, 300): one call for all discs
+            bad_out = ks[out[ks] & got.any(axis=1)]
+            bad_inn = ks[inn[ks] & ~got.all(axis=1)]
+            assert bad_out.size == 0, (model.name, r, C[bad_out])
+            assert bad_inn.size == 0, (model.name, r, C[bad_inn])
+            checked += ks.size
     assert checked > 500
 
 
