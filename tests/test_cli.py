@@ -67,14 +67,20 @@ def test_optimize_is_picked_up_when_present(monkeypatch, capsys):
 
 def test_console_script_traces_as_python_m(tmp_path):
     """``casws trace`` and ``python -m casws.trace``: the same result (all but the seconds)."""
-    docs = []
-    for k, cmd in enumerate((_casws() + ["trace"], [sys.executable, "-m", "casws.trace"])):
-        out = tmp_path / f"w{k}.json"
-        res = subprocess.run(cmd + [str(MODELS / "two_leg_L3.yaml"), "--solver", "ipopt", "--quiet",
-                                    "--out", str(out), "--plot", str(tmp_path / f"w{k}.png")],
-                             capture_output=True, text=True, timeout=300, cwd=tmp_path)
-        assert res.returncode == 0, res.stderr
-        doc = json.loads(out.read_text())
+    docs, procs = [], []
+    for k, cmd in enumerate((_casws() + ["trace"], [sys.executable, "-m", "casws.trace"])):   # both at once
+        procs.append(subprocess.Popen(cmd + [str(MODELS / "two_leg_L3.yaml"), "--solver", "ipopt", "--quiet",
+                                             "--out", str(tmp_path / f"w{k}.json"), "--plot",
+                                             str(tmp_path / f"w{k}.png")],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path))
+    for k, p in enumerate(procs):
+        try:
+            _, err = p.communicate(timeout=300)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        assert p.returncode == 0, err
+        doc = json.loads((tmp_path / f"w{k}.json").read_text())
         doc["stats"].pop("seconds")
         docs.append(doc)
     assert docs[0] == docs[1]
