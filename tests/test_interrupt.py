@@ -65,7 +65,9 @@ def test_cancel_set_before_the_first_sub_problem():
 
 def test_time_limit():
     t = time.perf_counter()
-    ws = casws.trace_workspace(HAUG, method="ray", time_limit=1.0)
+    # a chord of 0.002 (hundreds of times the default's steps): never done within the limit,
+    # however fast the machine or warm the cache
+    ws = casws.trace_workspace(HAUG, method="ray", time_limit=1.0, chord_length=0.002)
     _stopped(ws, "time_limit")
     assert ws.missing[0] == "stopped: time limit of 1 s reached"
     assert time.perf_counter() - t < 60                             # a hang guard, not a timing
