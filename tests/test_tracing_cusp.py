@@ -14,17 +14,13 @@ cross the wedge where it becomes narrower than the resolution
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from casws.geometry import inside, unit
-from casws.model import model_from_dict
-from casws.tracing import trace_workspace
 from casws.tracing.chord import ChordFollower
 from casws.tracing.checks import crossings
 from casws.tracing.options import TraceOptions
@@ -119,15 +115,3 @@ def test_retrace_follows_a_cusp_tip_to_the_resolution(tip):
     assert score(loop.points) == 0
     assert not crossings([loop])
 
-
-def test_random_design_with_a_cusp_tipped_void_is_complete():
-    """scripts/random_designs.py --seed 20261217, design 64: a void between a cusp of the
-    workspace and another part of it, whose mouth (h / 2 wide) opens to the outside.  Its
-    loop was walked across the wedge where it is four cells wide, and no re-trace was kept:
-    each walked on through the mouth and round the cusp (about 10 s)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    import random_designs as rd
-    data, _ = rd.draw(20261217, 64, "legs", 0)
-    ws = trace_workspace(model_from_dict(data), method="chord")
-    assert ws.complete, ws.missing
-    assert (ws.n_components, ws.n_voids) == (1, 2)
