@@ -25,9 +25,7 @@ The algorithm
    between two bifurcation paths at different orientations, as P-I points
    (step (vi) of 4.2.9; :mod:`.bifurcation`, :mod:`.pi_points`).  Stretches
    that leave crossings of their own loop unexplained are walked again with a
-   shorter chord (4.2.4, :mod:`.refine`); such a walk that goes down a tip and out
-   through a mouth narrower than the resolution crosses the tip where it becomes
-   that narrow.  A walk that runs onto a loop
+   shorter chord (4.2.4, :mod:`.refine`).  A walk that runs onto a loop
    already traced stops at once.
 3. *Check and repair* (:mod:`.checks`, :mod:`.repair`).  Every lattice point
    must lie inside the traced region exactly when it is a member, unless the

@@ -5,10 +5,7 @@ A stretch between two traced points whose segments leave crossings of the
 classification unexplained (a slit or a pocket jumped, a tip cut off) is
 walked again from its first point to its last with the chord halved, then
 halved again, each attempt with ``dataclasses.replace(ctx, chord=...)``; the
-first that explains the crossings is spliced in.  A walk that does not reach the
-stretch's last point, because it went down a tip and out through a mouth or a neck
-narrower than the resolution, is cut where it entered that narrow place and goes on
-from the other side (:func:`.walk.walk_across`): what is narrower is not resolved.
+first that explains the crossings is spliced in.
 """
 
 from __future__ import annotations
@@ -19,7 +16,7 @@ import numpy as np
 
 from ..geometry import rotate, shoelace, unit
 from .bifurcation import insert_bifurcations
-from .walk import walk, walk_across
+from .walk import walk
 
 __all__ = ["retrace", "retrace_runs", "runs", "densify", "collapse_spikes"]
 
@@ -70,8 +67,6 @@ def retrace(ctx, follower, loop, i0, i1, score, extra=0.0) -> bool:
         mark = ctx.log.checkpoint()
         steps = int(min(ctx.options.k_max, (3.0 * stretch + extra) / l + 20))
         res = walk(lctx, follower, a, steps, end=b.u)
-        if not res.closed:                         # lost past a tip narrower than the resolution
-            res = walk_across(lctx, follower, res, b.u, steps)
         ctx.log.rollback(mark)                     # a failed attempt is not a result: the checks decide
         if not res.closed:
             continue

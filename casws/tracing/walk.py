@@ -13,12 +13,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..geometry import segment_gap, unit
+from ..geometry import segment_gap
 from .options import StopTrace
-from .seeds import seed_point
 from .state import TracePoint
 
-__all__ = ["Follower", "WalkResult", "walk", "narrow_across", "walk_across"]
+__all__ = ["Follower", "WalkResult", "walk"]
 
 
 class Follower(ABC):
@@ -111,54 +110,6 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
-
-
-def narrow_across(ctx, pts, width, samples=16):
-    """The first point of a walk where it enters a place narrower than ``width`` from a wider
-    one: the boundary's other side nearer than that, along s1 across a gap of the outside
-    that the workspace closes again (a cusp-tipped void, a slit), or along -s1 across a strip
-    of the workspace that the outside closes (a cusp of a component); the point before it is
-    not so near (a walk that starts in a narrow place leaves it).  Returns (k, inside,
-    outside): the point's index, and a member and a non-member either side of the other
-    side's boundary, or None."""
-    if len(pts) < 2:
-        return None
-    u = np.array([p.u for p in pts])
-    s = np.array([unit(p.s1) for p in pts])
-    t = width * (np.arange(samples) + 1.0) / samples
-    hits = []
-    for sign, want in ((1.0, True), (-1.0, False)):
-        P = u[:, None, :] + sign * t[None, :, None] * s[:, None, :]
-        m = ctx.membership.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(len(u), samples)
-        seen = np.cumsum(m != want, axis=1) > 0                  # a sample of the near side came before
-        hits.append((P, want, (m == want) & np.concatenate([np.zeros((len(u), 1), bool), seen[:, :-1]], axis=1)))
-    narrow = hits[0][2].any(axis=1) | hits[1][2].any(axis=1)
-    ks = np.flatnonzero(narrow[1:] & ~narrow[:-1]) + 1
-    if len(ks) == 0:
-        return None
-    k = int(ks[0])
-    P, want, hit = next(hh for hh in hits if hh[2][k].any())
-    j = int(np.argmax(hit[k]))
-    far, near = P[k, j], P[k, j - 1]                            # the other side's sample, the one before it
-    return (k, far, near) if want else (k, near, far)
-
-
-def walk_across(ctx, follower, res: WalkResult, end, max_steps: int) -> WalkResult:
-    """A walk towards ``end`` that did not reach it, continued across the first place it enters
-    where the other side of the boundary is nearer than the resolution (:func:`narrow_across`):
-    the walk went on down a tip narrower than that and out of it, through a mouth or a neck,
-    along another boundary, and cannot come back.  Across the narrow place the boundary is not resolved; the
-    walk is cut there, its other side placed by problem (i) (:func:`.seeds.seed_point`) and
-    walked on to ``end``, with what is left of ``max_steps`` or, if more, as many steps as the
-    way to the narrow place took (the way back along the tip's other side is about as long).
-    Returns the joined walk, or ``res`` when there is no such place."""
-    hit = narrow_across(ctx, res.points, ctx.h)
-    if hit is None:
-        return res
-    k, inside, outside = hit
-    rest = walk(ctx, follower, seed_point(ctx, inside, outside), max(max_steps - k, k + 20), end=end)
-    return WalkResult(res.points[:k + 1] + rest.points, rest.closed, rest.reason,
-                      shortest=min(res.shortest, rest.shortest))
 
 
 def _repeats(pts, new, tol):
