@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 __all__ = ["rotate", "unit", "angle_ccw", "line_params", "crosses", "segment_gap", "shoelace", "winding",
-           "inside", "segment_distances", "dist_to_polyline"]
+           "inside", "segment_ends", "segment_distances", "dist_to_polyline"]
 
 
 def rotate(v, ang):
@@ -126,6 +126,14 @@ def inside(xy, pts) -> np.ndarray:
     t = (pts[pi, 1] - ae[:, 1]) / (be[:, 1] - ae[:, 1])      # no horizontal edge here: its band is empty
     hit = ae[:, 0] + t * (be[:, 0] - ae[:, 0]) > pts[pi, 0]   # the crossing is right of the point
     return np.bincount(pi[hit], minlength=len(pts)) % 2 == 1
+
+
+def segment_ends(xy, closed=True) -> np.ndarray:
+    """The end of each segment that starts at a vertex of the polyline ``xy``: the next vertex
+    (the first one after the last, when ``closed``; the last vertex itself, a segment of no
+    length, when open)."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    return np.roll(xy, -1, axis=0) if closed else np.vstack([xy[1:], xy[-1:]])
 
 
 def segment_distances(pts, a, b) -> np.ndarray:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import inside, line_params
+from ..geometry import inside, line_params, segment_ends
 
 from .classify import BAND
 
@@ -75,7 +75,7 @@ def segments_off_band(cls, loop, tol):
     if n < 2:
         return []
     a = xy
-    b = np.roll(xy, -1, axis=0) if loop.closed else np.vstack([xy[1:], xy[-1:]])
+    b = segment_ends(xy, loop.closed)
     ln = np.hypot(*(b - a).T)
     k = np.maximum(1, np.ceil(ln / (0.5 * cls.h)).astype(int))
     seg = np.repeat(np.arange(n), k)
@@ -104,7 +104,7 @@ def crossings(loops):
         xy = lp.xy
         if len(xy) < 3:
             continue
-        e = np.roll(xy, -1, axis=0) if lp.closed else np.vstack([xy[1:], xy[-1:]])
+        e = segment_ends(xy, lp.closed)
         for a in range(len(xy)):
             segs.append((i, a, len(xy), xy[a], e[a]))
     if not segs:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import dist_to_polyline, inside, line_params
+from ..geometry import dist_to_polyline, inside, line_params, segment_ends
 from .checks import winding_of
 from .classify import BAND, OUT
 
@@ -240,7 +240,7 @@ def _crossed(loops, path):
             xy = lp.xy
             if len(xy) < 2:
                 continue
-            e = np.roll(xy, -1, axis=0) if lp.closed else np.vstack([xy[1:], xy[-1:]])
+            e = segment_ends(xy, lp.closed)
             den, t, u = line_params(p, q - p, xy, e - xy)
             j = np.flatnonzero((np.abs(den) > 1e-300) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1))
             found += [(float(t[jj]), i, int(jj)) for jj in j]
