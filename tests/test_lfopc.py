@@ -122,3 +122,36 @@ def test_a_library_made_by_other_code_is_not_loaded(monkeypatch, fresh_queue, nl
     s.prepare([case.problem])                   # queued (held back: the delay), under the new name
     assert e.library.pending.name == e.library.name(QUICK) and not e.library.pending.lib.exists()
     assert np.max(np.abs(r2.x - r.x)) <= 1e-12
+
+
+def test_the_subset_search_of_the_polish_is_bounded(monkeypatch):
+    """30 constraints met by 6 free variables have C(30, 6) + ... > 7e5 subsets: the search stops
+    at MAX_SUBSETS Newton attempts and reports failure (it ran for hours on a prescribed-workspace
+    NLP before), and it still returns a valid point found within the cap."""
+    from types import SimpleNamespace
+
+    from casws.solvers.lfopc import polish as P
+    calls = []
+
+    def failing(ctx, side):
+        calls.append(side.copy())
+        return np.zeros(6), {}, None
+
+    monkeypatch.setattr(P, "_newton_on", failing)
+    mg = 30
+    k = SimpleNamespace(is_eq=np.zeros(mg, bool), L=SimpleNamespace(n=6, mg=mg))
+    ctx = SimpleNamespace(k=k, nev=0)
+    best, tried = P._subset_search(ctx, np.ones(mg, int), set())
+    assert best is None and tried == P.MAX_SUBSETS == len(calls)
+    assert all(int((s != 0).sum()) == 6 for s in calls)          # largest subsets first
+
+    def valid_late(ctx, side):
+        calls.append(side)
+        return np.full(6, 0.5), {}, ((len(calls) == 10), None, None)
+
+    calls.clear()
+    monkeypatch.setattr(P, "_newton_on", valid_late)
+    k.F = lambda x, p: 1.0
+    ctx.pd = None
+    best, tried = P._subset_search(ctx, np.ones(mg, int), set())
+    assert tried == P.MAX_SUBSETS and best is not None and np.allclose(best[1], 0.5)

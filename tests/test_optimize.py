@@ -214,3 +214,26 @@ def test_contain_two_leg_closed_form(tmp_path):
     assert d["objective_value"] == pytest.approx(1.6, abs=1e-6) and d["objective_value"] < d["objective_start"]
     assert [d["optimum"][k] for k in keys] == pytest.approx([D - 0.4, D + 0.4, D - 0.4, D + 0.4], abs=1e-6)
     assert d["verification"]["smallest_margin"] > -1e-8
+
+
+def test_contain_constant_class_closed_form_lfopc(tmp_path):
+    """At a constant orientation phi the workspace of leg-limited small_platform is the
+    intersection of three annuli about c_i = base_i - R(phi) a_i, so the least total stroke whose
+    workspace contains a disc of radius r about p is 6 r, each leg's range [|p - c_i| - r,
+    |p - c_i| + r].  LFOPC, the default, on an NLP of 72 points x 6 constraints (its polish once
+    searched millions of active sets on such problems)."""
+    phi, p, r = 0.3, np.array([2.0, 1.2]), 0.3
+    region = tmp_path / "disc.yaml"
+    region.write_text(f"disc: {{center: [{p[0]}, {p[1]}], radius: {r}}}\n")
+    keys = [f"{leg}.{side}" for leg in ("l1", "l2", "l3") for side in ("min", "max")]
+    out = run(str(MODELS / "small_platform.yaml"), [f"{k}=-50%:+150%" for k in keys], contain=region,
+              workspace="constant", phi=phi)
+    d = out.document
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    base = np.array([[0, 0], [4, 0], [2, 3.4]])
+    plat = np.array([[-math.sqrt(3) / 8, -1 / 8], [math.sqrt(3) / 8, -1 / 8], [0, 1 / 4]])
+    D = np.hypot(*(p - (base - plat @ rot.T)).T)
+    assert out.success and d["verification"]["inside"] == d["verification"]["test_points"] == 10000
+    assert d["objective_value"] == pytest.approx(6 * r, abs=1e-5)
+    want = np.column_stack([D - r, D + r]).ravel()
+    assert [d["optimum"][k] for k in keys] == pytest.approx(list(want), abs=1e-5)

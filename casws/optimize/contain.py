@@ -225,6 +225,8 @@ def contain(spec, region, workspace="maximal", phi=None, phi_range=None, solver=
         t0 = time.perf_counter()
         prob = _problem(spec, pts, mode, phis, window if workspace == "inclusive" else None, f0)
         z0 = np.concatenate([x, np.nan_to_num(ph)])
+        say(f"[casws optimize contain {rnd}] solving with {solver}: {len(pts)} points, "
+            f"{len(prob.lbg)} constraints, {len(z0)} variables")
         res = backend.solve(prob, z0)
         x = np.clip(res.x[:len(x)], 0.0, 1.0)
         theta = spec.lo + (spec.hi - spec.lo) * x

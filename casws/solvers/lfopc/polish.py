@@ -24,6 +24,12 @@ import numpy as np
 
 from .kernel import AL_ITER
 
+#: Active sets the subset search of :func:`polish` tries at most.  The subsets of m constraints
+#: met with n free variables number C(m, n) + C(m, n - 1) + ...: a few hundred for the tracer's
+#: sub-problems, but millions for an NLP with hundreds of constraints (a prescribed workspace),
+#: whose polish then ran for hours.  Past the cap the polish fails, which the result reports.
+MAX_SUBSETS = 400
+
 __all__ = ["multipliers", "verify", "compiled_polish", "polish"]
 
 
@@ -143,8 +149,9 @@ def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol):
        the point, KKT-Newton otherwise).
     2. If the result violates an inactive constraint or has a wrongly signed
        multiplier: add / drop constraints and redo, never revisiting a set.
-    3. If that fails too: every subset of the constraints met so far,
-       largest first; the valid point with the lowest f wins.
+    3. If that fails too: the subsets of the constraints met so far,
+       largest first, at most :data:`MAX_SUBSETS`; the valid point with the
+       lowest f wins.
 
     ``mu``: the penalty parameter over the objective scale.  Returns ``(x,
     ok, info, n_evaluations)``.
@@ -168,8 +175,9 @@ def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol):
         best[2]["round"] = "subset"
         rounds.append(best[2])
         return best[1], True, {"rounds": rounds, "subsets_tried": tried, "message": "converged"}, ctx.nev
-    return x_lf, False, {"rounds": rounds, "subsets_tried": tried,
-                         "message": "polish did not converge on any active set"}, ctx.nev
+    why = f"polish stopped after {tried} active sets (at most {MAX_SUBSETS})" if tried >= MAX_SUBSETS \
+        else "polish did not converge on any active set"
+    return x_lf, False, {"rounds": rounds, "subsets_tried": tried, "message": why}, ctx.nev
 
 
 def _correct_active_set(ctx: _Polish, side):
@@ -216,6 +224,8 @@ def _subset_search(ctx: _Polish, met, seen):
             s[list(sub)] = met[list(sub)]
             if tuple(s) in seen:
                 continue
+            if tried >= MAX_SUBSETS:
+                return best, tried
             seen.add(tuple(s))
             tried += 1
             x, rec, chk = _newton_on(ctx, s)
