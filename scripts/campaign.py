@@ -10,9 +10,11 @@ plot, and a hang is bounded: after ``--timeout`` seconds the group is killed.  T
 worker, the result is compared with the exact grid of the same class (``scripts/campaign_check.py``:
 area, every traced point's membership, Hausdorff distances both ways, component and void counts,
 simple non-crossing loops).  A run's verdict is ``correct`` (complete and every check passes),
+``limited`` (complete, and the only failed check is a count of components or voids that the
+result's own limitations account for: loops that come within the resolution of each other),
 ``incomplete`` (the result says ``complete: false``), ``WRONG`` (it says complete and a check
-fails), ``timeout`` or ``error`` (an exit status other than 0 and 1, no JSON, or an exit status
-that disagrees with the result).
+fails otherwise), ``timeout`` or ``error`` (an exit status other than 0 and 1, no JSON, or an
+exit status that disagrees with the result).
 
 With ``--classes`` the constant, inclusive and total classes of each design are traced too, with
 the manifest's PHI and ranges (radians on the command line), against the grid of the same class;
@@ -22,7 +24,7 @@ Results: ``DIR2/campaign.md`` (the summary lines, a table per run, and the detai
 that is not correct), ``DIR2/campaign.json`` (schema ``casws.campaign/1``), and the traces'
 JSON and PNG files in ``DIR2/runs/``.  The summary lines are printed as well, e.g.
 
-    chord/lfopc maximal: 97 of 100 correct, 3 incomplete, 0 WRONG, 0 timeout, 0 error; whole-process median 1.4 s, max 9.8 s
+    chord/lfopc maximal: 97 of 100 correct, 0 limited, 3 incomplete, 0 WRONG, 0 timeout, 0 error; whole-process median 1.4 s, max 9.8 s
 
 Usage: ``python scripts/campaign.py DIR [--method chord|ray] [--solver lfopc|ipopt] [--workers N]
 [--timeout S] [--classes] [--no-maximal] [--grid N] [--limit K] [--only NAME ...] [--out DIR2]``
@@ -214,8 +216,11 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
         row["note"] = f"exit status {proc['status']}, no result: {tail}"
     elif ws is not None and (proc["status"] == 0) != ws.complete:
         row["note"] = f"exit status {proc['status']} but complete: {str(ws.complete).lower()}"
+    limited = ws is not None and "check" in row and cc.explained({**row["check"], "failed": row["failed"]},
+                                                                  ws.limitations)
+    row["limitations"] = list(ws.limitations) if ws is not None else []
     row["verdict"] = cc.verdict(proc["status"], ws is not None, bool(ws and ws.complete), row["failed"],
-                                proc["timed_out"])
+                                proc["timed_out"], limited)
     if row["verdict"] == "error":
         row["stderr"] = proc["stderr"]
     return row
@@ -229,7 +234,8 @@ def summary_line(rows, label) -> str:
     timing = (f"whole-process median {statistics.median(secs):.1f} s, max {max(secs):.1f} s"
               f"{' (timeouts at their limit)' if counts['timeout'] else ''} "
               f"(CPU median {statistics.median(cpu):.1f} s, max {max(cpu):.1f} s)") if secs else "no runs"
-    return (f"{label}: {counts['correct']} of {len(rows)} correct, {counts['incomplete']} incomplete, "
+    return (f"{label}: {counts['correct']} of {len(rows)} correct, {counts['limited']} limited, "
+            f"{counts['incomplete']} incomplete, "
             f"{counts['WRONG']} WRONG, {counts['timeout']} timeout, {counts['error']} error; {timing}")
 
 
@@ -258,7 +264,7 @@ def table_row(r) -> str:
     what = ""
     if r["verdict"] == "incomplete":
         what = (r["missing"] or ["(nothing named)"])[0]
-    elif r["verdict"] == "WRONG":
+    elif r["verdict"] in ("WRONG", "limited"):
         what = r["failed"][0]
     elif r["verdict"] in ("timeout", "error"):
         what = r["note"] or ""
@@ -295,6 +301,9 @@ def markdown(doc) -> str:
             lines.append(f"  missing: {m}  ")
         for f in r["failed"]:
             lines.append(f"  failed: {f}  ")
+        if r["verdict"] == "limited":
+            for m in r.get("limitations", []):
+                lines.append(f"  limitation: {m}  ")
         if r["note"]:
             lines.append(f"  note: {r['note']}  ")
         topo = (r.get("check") or {}).get("grid_topology") or {}

@@ -51,8 +51,10 @@ reference(model, workspace, phi, phi_range, n)
     The grid of a class on its tight box.
 compare(model, ws, grid, workspace, phi, phi_range)
     Every check: the numbers and the list of failed checks.
-verdict(status, have_json, complete, failed)
-    correct, incomplete, WRONG, timeout or error.
+verdict(status, have_json, complete, failed, limited)
+    correct, limited, incomplete, WRONG, timeout or error.
+explained(comparison, limitations)
+    Whether the result's own limitations account for every failed check.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ SITE_ARC_CELLS = 16.0
 MAX_SITES = 40
 #: Zoom: first spacing as a fraction of the reference's cell, most levels, contact below this fraction of D.
 ZOOM_SPACING, ZOOM_LEVELS, CONTACT = 1.0 / 8.0, 40, 1e-9
-VERDICTS = ("correct", "incomplete", "WRONG", "timeout", "error")
+VERDICTS = ("correct", "limited", "incomplete", "WRONG", "timeout", "error")
 
 
 def reference(model, workspace="maximal", phi=None, phi_range=None, n=400):
@@ -506,12 +508,14 @@ def compare(model, ws: Workspace, grid, workspace="maximal", phi=None, phi_range
             "loops": loops, "failed": failed}
 
 
-def verdict(status, have_json: bool, complete: bool, failed, timed_out: bool = False) -> str:
+def verdict(status, have_json: bool, complete: bool, failed, timed_out: bool = False, limited: bool = False) -> str:
     """The verdict of one run (one of :data:`VERDICTS`).
 
     ``timeout``: killed after the time limit; ``error``: an exit status other than 0 and 1, no
     JSON, or an exit status that disagrees with the result's ``complete``; ``incomplete``: the
-    result says ``complete: false``; ``WRONG``: it says complete and a check fails; else ``correct``.
+    result says ``complete: false``; ``limited``: it says complete, a check fails and the
+    result's limitations account for it (``limited``, :func:`explained`); ``WRONG``: it says
+    complete and a check fails otherwise; else ``correct``.
     """
     if timed_out:
         return "timeout"
@@ -519,7 +523,23 @@ def verdict(status, have_json: bool, complete: bool, failed, timed_out: bool = F
         return "error"
     if not complete:
         return "incomplete"
-    return "WRONG" if failed else "correct"
+    if not failed:
+        return "correct"
+    return "limited" if limited else "WRONG"
+
+
+def explained(cmp, limitations) -> bool:
+    """Whether a complete result's limitations account for its failed checks: only the counts
+    differ from the grid's, by no more components and voids in all than the result lists places
+    where loops "come within the resolution" of each other (two components that may touch, a
+    void that a slit may join to the outside, two voids that may be one).  Any other failure, or
+    a difference the notes do not cover, is not explained."""
+    failed = cmp["failed"]
+    if not failed or any(not f.startswith("counts:") for f in failed):
+        return False
+    notes = sum("within the resolution" in m for m in limitations)
+    diff = abs(cmp["components"] - cmp["grid_components"]) + abs(cmp["voids"] - cmp["grid_voids"])
+    return diff <= notes
 
 
 #: The checks whose verdict depends on the grid's resolution (the points check is exact).

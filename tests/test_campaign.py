@@ -207,6 +207,22 @@ def test_verdicts():
     assert cc.verdict(1, False, False, []) == "error"            # trace failed, no JSON
     assert cc.verdict(-11, True, True, []) == "error"
     assert cc.verdict(0, True, False, []) == "error"             # exit status and result disagree
+    assert cc.verdict(0, True, True, ["counts: off"], limited=True) == "limited"
+    assert cc.verdict(1, True, False, ["counts: off"], limited=True) == "incomplete"
+
+
+def test_only_a_count_the_limitations_name_is_explained():
+    """A void the grid sees as a pocket (1 void against 0) is explained by one note that a slit
+    may join it to the outside; two differences need two notes; any other failure is not."""
+    cmp = {"components": 1, "grid_components": 1, "voids": 1, "grid_voids": 0, "failed": ["counts: 1 void, 0"]}
+    note = "a void of component 0 comes within the resolution of its outer boundary near (1, 2): ..."
+    assert cc.explained(cmp, [note])
+    assert not cc.explained(cmp, [])
+    assert not cc.explained(cmp, ["an unrelated limitation"])
+    assert not cc.explained({**cmp, "components": 2}, [note])                 # two differences, one note
+    assert cc.explained({**cmp, "components": 2}, [note, note.replace("(1, 2)", "(3, 4)")])
+    assert not cc.explained({**cmp, "failed": ["counts: x", "area: off by 1%"]}, [note])
+    assert not cc.explained({**cmp, "failed": []}, [note])
 
 
 def _discs(c1, c2, r=1.0):

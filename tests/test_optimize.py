@@ -192,6 +192,17 @@ def test_lfopc_outer_loop_ends_feasible_on_the_closed_form(lfopc_two_leg):
     assert d["evaluations"] <= 16
 
 
+def test_ipopt_outer_loop_stops_at_the_evaluation_budget(tmp_path):
+    """IPOPT's max_iter does not bound the traces (line searches): its callbacks stop it at
+    max_evaluations designs, and the result says so and reports the best design evaluated."""
+    out = run(TWO_LEG, ["l1.max=-10%:+10%", "l2.max=-10%:+10%"], constraints=BUDGET, solver="ipopt",
+              max_evaluations=3)
+    d = out.document
+    assert not out.success and d["status"] == "not_converged" and "evaluation budget exhausted" in d["message"]
+    assert d["evaluations"] <= 3 + 2                     # the start, 3 in the loop, the final design
+    assert d["area"] >= d["area_start"] - 1e-12
+
+
 def test_outer_solvers_agree(ipopt_two_leg, lfopc_two_leg):
     """LFOPC and IPOPT reach the same optimum from different starts: areas within 1e-4 relative,
     designs within 2e-3."""

@@ -215,14 +215,32 @@ class _AreaGrad:
 
 
 def _run_ipopt(fun, S: _Scaled, x0, options, max_evaluations):
+    """IPOPT (limited-memory quasi-Newton) on the evaluations.  Its ``max_iter`` does not bound
+    the evaluations (a line search that meets untraceable designs backs off many times), so past
+    ``max_evaluations`` distinct designs the callbacks answer NaN without tracing (a failed
+    evaluation to IPOPT, which then stops within its iterations): the status is then
+    ``evaluation budget exhausted``, and the caller reports the best design evaluated."""
     n = len(x0)
-    f = _Area(fun, n)
+    seen, hit = set(), []
+
+    def capped(x):
+        key = np.asarray(x, float).tobytes()
+        if key not in seen and len(seen) >= max_evaluations:
+            hit.append(True)
+            return None
+        seen.add(key)
+        return fun(x)
+    f = _Area(capped, n)
     x = ca.MX.sym("x", n)
     opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "hessian_approximation": "limited-memory",
                                            "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
                                            "max_iter": max(5, max_evaluations // 2), **(options or {})}}
     solver = ca.nlpsol("outer", "ipopt", {"x": x, "f": f(x), "g": S.g(x)}, opts)
     r = solver(x0=x0, lbx=np.zeros(n), ubx=np.ones(n), lbg=S.lbg, ubg=S.ubg)
+    if hit:
+        return np.asarray(r["x"], float).reshape(-1), False, {
+            "name": "ipopt", "status": "evaluation budget exhausted", "success": False,
+            "message": f"{max_evaluations} workspace evaluations", "iterations": int(solver.stats().get("iter_count", 0))}
     st = solver.stats()
     rec = {"name": "ipopt", "status": st.get("return_status", ""), "iterations": int(st.get("iter_count", 0)),
            "success": bool(st.get("success", False))}

@@ -46,23 +46,54 @@ def components(ctx, loops):
 
 
 def near_contacts(cr, loops, cells=3.0):
-    """Limitation notes for components whose boundaries come within ``cells`` classification
-    cells of each other: a contact of no width (two cusps tip to tip) and a gap narrower than
-    the resolution look alike, so the count of components there is the resolution's.  A loop's
-    boundary is every crossing of the groups of crossings it meets (:func:`.seeds.crossing_groups`),
-    where its chords have cut a tip off too."""
-    outer = [lp for lp in loops if lp.kind == "outer" and lp.closed]
-    near = [cr.mid[np.isin(cr.groups, np.unique(cr.groups[cr.near(lp.xy, True)]))] for lp in outer]
+    """Limitation notes for loops whose boundaries come within ``cells`` classification cells of
+    each other: a contact of no width (two cusps tip to tip) and a gap narrower than the
+    resolution look alike, so the topology there is the resolution's.  Pairs of components (they
+    may touch), a void and the outer boundary of its component (a slit narrower than the
+    resolution may join it to the outside: a pocket, not a void), and two voids of one component
+    (they may be one).  A loop's boundary is its points and every crossing of the groups of
+    crossings it meets (:func:`.seeds.crossing_groups`), where its chords have cut a tip off too."""
+    closed = [lp for lp in loops if lp.closed and len(lp.points) >= 3]
+    near = [cr.mid[np.isin(cr.groups, np.unique(cr.groups[cr.near(lp.xy, True)]))] for lp in closed]
     notes = []
-    for i in range(len(outer)):
-        for j in range(i + 1, len(outer)):
-            a, b = near[i], near[j]
-            if outer[i].component == outer[j].component or not len(a) or not len(b):
+    for i in range(len(closed)):
+        for j in range(i + 1, len(closed)):
+            what = _pair(closed[i], closed[j])
+            if what is None:
                 continue
-            d = np.array([np.hypot(*(b - q).T).min() for q in a])      # point to point: the crossings
-            k = int(np.argmin(d))
-            if d[k] <= cells * cr.h:
-                p = 0.5 * (a[k] + b[int(np.argmin(np.hypot(*(b - a[k]).T)))])
-                notes.append(f"components {outer[i].component} and {outer[j].component} come within the resolution "
-                             f"of each other near ({p[0]:.6g}, {p[1]:.6g}): they may touch there")
+            at = _closest(closed[i].xy, closed[j].xy, cells * cr.h, True)  # the loops themselves
+            if at is None:
+                at = _closest(near[i], near[j], cells * cr.h)            # or their crossings
+            if at is not None:
+                notes.append(what.format(at=f"near ({at[0]:.6g}, {at[1]:.6g})"))
     return notes
+
+
+def _closest(a, b, within, polyline=False):
+    """A point midway between ``a`` and ``b`` (points (n, 2); ``b`` a closed polyline when
+    ``polyline``) where they come closest, or None if they are farther apart than ``within``."""
+    if len(a) == 0 or len(b) == 0:
+        return None
+    d = dist_to_polyline(a, b) if polyline else np.array([np.hypot(*(b - q).T).min() for q in a])
+    k = int(np.argmin(d))
+    if d[k] > within:
+        return None
+    return 0.5 * (a[k] + b[int(np.argmin(np.hypot(*(b - a[k]).T)))])
+
+
+def _pair(a, b):
+    """The note of :func:`near_contacts` for two loops (``{at}`` to fill), or None for a pair it
+    does not concern: two outer loops of one component, or loops of different components that
+    are not both outer."""
+    if a.kind == b.kind == "outer":
+        if a.component == b.component:
+            return None
+        return (f"components {a.component} and {b.component} come within the resolution of each other {{at}}: "
+                f"they may touch there")
+    if a.component != b.component:
+        return None
+    if a.kind == b.kind == "void":
+        return (f"two voids of component {a.component} come within the resolution of each other {{at}}: "
+                f"they may be one void")
+    return (f"a void of component {a.component} comes within the resolution of its outer boundary {{at}}: a slit "
+            f"narrower than the resolution may join it to the outside there")

@@ -129,6 +129,7 @@ def densify(ctx, follower_kind, loop, rounds=6):
     from .placement import bisect_point, place
     h = ctx.classification.h
     added = 0
+    refused = set()                                    # points whose next segment keeps its deviation
     for _ in range(rounds):
         xy = loop.xy
         if len(xy) < 3 or not loop.closed:
@@ -139,6 +140,7 @@ def densify(ctx, follower_kind, loop, rounds=6):
         area = abs(shoelace(xy))
         tol = max(1e-9 * ctx.L, min(0.5 * h, 1.5 * AREA_BUDGET * area / max(float(ln.sum()), 1e-300)))
         sel = np.flatnonzero(ln > 4.0 * tol)
+        sel = sel[[id(loop.points[i]) not in refused for i in sel]] if refused else sel
         if len(sel) == 0:
             return added
         mid = 0.5 * (xy[sel] + b[sel])
@@ -170,14 +172,37 @@ def densify(ctx, follower_kind, loop, rounds=6):
             new[i] = pt
         if not new:
             return added
-        pts = []
+        pts, kept = _without_crossings(loop, new)
+        refused |= {id(loop.points[i]) for i in new if i not in kept}      # not tried again
+        loop.points = pts
+        added += len(kept)
+        if not kept:
+            return added
+    return added
+
+
+def _without_crossings(loop, new):
+    """The points of ``loop`` with ``new[i]`` inserted after point i, less the inserted points
+    whose segments cross the loop: across the mouth of a slit narrower than the segment, the
+    boundary point on a segment's bisector can lie on the slit's other wall.  Returns the
+    points and the insertions kept (``{i: point}``)."""
+    from .checks import crossings
+    from .state import TraceLoop
+    keep = dict(new)
+    while True:
+        pts, at = [], set()
         for i, p in enumerate(loop.points):
             pts.append(p)
-            if i in new:
-                pts.append(new[i])
-        loop.points = pts
-        added += len(new)
-    return added
+            if i in keep:
+                at.add(len(pts))
+                pts.append(keep[i])
+        bad = {q for _, a, _, b in crossings([TraceLoop(pts, True, loop.chord)]) for s in (a, b)
+               for q in (s, (s + 1) % len(pts)) if q in at}
+        if not bad:
+            return pts, keep
+        owner = {q: i for q, i in zip(sorted(at), sorted(keep))}
+        for q in bad:
+            keep.pop(owner[q])
 
 
 @dataclass(frozen=True)
