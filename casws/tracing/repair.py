@@ -56,15 +56,12 @@ def repair(ctx, follower, loops, rounds=4):
         for i, lp in enumerate(loops):
             for j in segments_off_band(cls, lp, tol):
                 todo.setdefault(i, set()).add(j)
-        pairs = crossings(loops)
-        for i, a, j, b in pairs:
+        for i, a, j, b in crossings(loops):
             todo.setdefault(i, set()).add(a)
             todo.setdefault(j, set()).add(b)
         todo = {i: v for i, v in todo.items() if loops[i].closed}
         if not todo:
             break
-        if _drop_excursions(ctx, loops, pairs, tol):
-            continue                               # the checks again, on the loops without them
         changed = False
         for i, segs in todo.items():
             lp = loops[i]
@@ -80,43 +77,6 @@ def repair(ctx, follower, loops, rounds=4):
             break
     return loops, far
 
-
-
-#: Points at most that :func:`_drop_excursions` drops next to a crossing.
-EXCURSION_POINTS = 3
-
-
-def _drop_excursions(ctx, loops, pairs, tol) -> bool:
-    """Drop the few points of an excursion that makes a loop cross itself: a walk that jumped
-    across the mouth of a slit narrower than its shortest chord, to the slit's other wall, and
-    back.  Every point is an exact boundary point, but the polygon through them crosses itself;
-    without them it is simple.  For each self-crossing, the runs of at most
-    :data:`EXCURSION_POINTS` points next to either crossing segment are tried, and the one that
-    lowers the checks' count most (:func:`_badness`) is dropped.  A slit narrower than the
-    resolution is below the guarantee (the note of :func:`.components.near_contacts`).
-    Returns whether a loop changed."""
-    changed = False
-    for i in sorted({i for i, _, j, _ in pairs if i == j}):
-        lp = loops[i]
-        n = len(lp.points)
-        if not lp.closed or n < 3 + EXCURSION_POINTS:
-            continue
-        segs = {s for k, a, j, b in pairs if k == j == i for s in (a, b)}
-        old = _badness(ctx, loops, i, tol)
-        best = None
-        for s in sorted(segs):
-            for m in range(1, EXCURSION_POINTS + 1):
-                for start in (s + 1, s - m + 1):              # after segment s, or ending at its start
-                    cut = {(start + t) % n for t in range(m)}
-                    cand = [p for k, p in enumerate(lp.points) if k not in cut]
-                    trial = loops[:i] + [TraceLoop(cand, True, lp.chord, lp.kind)] + loops[i + 1:]
-                    bad = _badness(ctx, trial, i, tol)
-                    if bad < old and (best is None or (bad, m) < best[:2]):
-                        best = (bad, m, cand)
-        if best is not None:
-            lp.points = best[2]
-            changed = True
-    return changed
 
 
 def _badness(ctx, loops, i, tol):
