@@ -117,3 +117,42 @@ def test_merlet_M4_centroid_pocket_is_entered(grid_reference):
     (outer,) = ws.loops
     assert winding(outer.xy, np.zeros((1, 2)))[0] == 0            # D, no member, is outside the loop
     assert ws.area == pytest.approx(grid_reference("merlet_M4_centroid").area, rel=5e-3)
+
+
+#: merlet_M3_centroid with leg limits near the area optimum of scripts/bench_optimize.py: a pocket
+#: of the outside joined to it by a slit whose mouth (about 0.02) is narrower than the shortest
+#: chord (0.5 h, h = 0.078), around (8.51, 3.74).
+M3_SLIT = """\
+name: m3-slit
+base: {D: [0, 0], E: [20, 0], F: [10, 17.23]}
+triangle: {r1: 25, r2: 25, r3: 25, mu: 60deg, working_point: centroid}
+legs:
+  - {name: l1, base: D, platform: A, min: 2.5, max: 10}
+  - {name: l2, base: E, platform: B, min: 6.25, max: 25.1015}
+  - {name: l3, base: F, platform: C, min: 10.4263, max: 25.0748}
+"""
+
+
+def test_slit_narrower_than_the_chord_is_neither_crossed_nor_hidden(tmp_path):
+    """The chord trace is a simple loop that runs into the pocket (densify once put a point on
+    the slit's other wall, and the loop crossed itself); its area is the grid's to 0.1%.  The
+    modified ray method closes the mouth (a void), and the result says a slit narrower than the
+    resolution may join that void to the outside, where the mouth is."""
+    from casws.grid import grid_workspace
+    from casws.model import load_model
+    from casws.tracing.checks import crossings
+    path = tmp_path / "m3-slit.yaml"
+    path.write_text(M3_SLIT)
+    model = load_model(path)
+    grid = grid_workspace(model, n=300, bbox="tight")
+    chord = trace_workspace(model, "chord", "lfopc")
+    assert chord.complete, chord.missing
+    assert chord.n_components == 1 and chord.n_voids == 0
+    assert crossings([SimpleNamespace(xy=lp.xy, closed=True) for lp in chord.loops]) == []
+    assert chord.area == pytest.approx(grid.area, rel=1e-3)
+    ray = trace_workspace(model, "ray", "lfopc")
+    assert ray.complete and ray.area == pytest.approx(grid.area, rel=1e-3)
+    if ray.n_voids:
+        (note,) = [m for m in ray.limitations if "slit narrower than the resolution" in m]
+        x, y = (float(v) for v in note.split("near (")[1].split(")")[0].split(","))
+        assert np.hypot(x - 8.51, y - 3.74) < 0.15
