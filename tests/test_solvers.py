@@ -366,3 +366,26 @@ def test_multipliers_solve_only_well_conditioned_square_systems():
     A = np.array([[1.0, 1.0], [0.0, 1e-9]])          # nearly parallel columns
     assert np.allclose(multipliers(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
     assert multipliers(np.zeros((3, 0)), np.ones(3)).shape == (0,)
+
+
+@pytest.mark.parametrize("k", [1.0, 20.0, 200.0])
+def test_lfopc_row_weights_make_a_stiff_row_as_easy_as_a_unit_one(k):
+    """min (x - 2)^2 + (y - 1)^2 s.t. k (1 - x) >= 0: the optimum (1, 1) whatever k.  The
+    penalty's curvature along the row is 2 mu k^2; without the row weights beta = 1 / k^2
+    (lfopc.phases.row_weights) LFOPC ran to max_iter for k = 20 and stopped at x = 0.60.  With
+    them it takes the same steps for every k."""
+    import casadi as ca
+    from casws.nlp import Problem
+    x = ca.SX.sym("x", 2)
+    prob = Problem(kind="stiff", nlp={"x": x, "p": ca.SX(0, 1), "f": (x[0] - 2) ** 2 + (x[1] - 1) ** 2,
+                                      "g": ca.vertcat(k * (1 - x[0]), x[1] + 5)},
+                   lbg=np.array([0.0, 0.0]), ubg=np.array([np.inf, np.inf]), names=("stiff", "loose"))
+    r = get_solver("lfopc").solve(prob, np.array([0.0, 0.0]))
+    assert r.success and np.allclose(r.x, [1.0, 1.0], atol=1e-9)
+    assert r.iterations < 1000
+
+
+def test_row_weights():
+    from casws.solvers.lfopc.phases import row_weights
+    J = np.array([[3.0, 4.0], [0.5, 0.0], [np.nan, 1.0], [0.0, 0.0]])
+    assert row_weights(J) == pytest.approx([1 / 25, 1.0, 1.0, 1.0])

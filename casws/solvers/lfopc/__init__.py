@@ -97,6 +97,16 @@ radians), so these defaults carry over *in NLP units*:
   (b) (gradient 1/radius) outweighs the penalty of mu0 = 1e2, and the point
   travels around the circle past 0 and back to 2 pi without end, exactly the
   cycling 4.2.8 describes.  The minimiser does not depend on the scale.
+* row weights (the beta_j of B.6): beta_j = 1 / |grad G_j(x0)|^2 for the
+  rows whose gradient at x0 is longer than 1, else 1 (``phases.row_weights``).
+  The units of the rows differ (a leg length over L, an angle in radians),
+  and the gradient of a joint angle is 1 / (leg length / L): a short leg's
+  angle limit had gradients of 18 against 1 for the lengths, a penalty 350
+  times stiffer along it, and a time step to match; on such designs one
+  sub-problem in ten ran to ``max_iter``.  With the weights every row has a
+  curvature of at most 2 mu along its gradient, and x*(mu) lies within about
+  |grad f| / (2 mu) of each row in x, whatever its units.  The polishes start
+  from the penalty multipliers 2 mu beta_j G_j.
 * ``eps_g`` = 1e-5 on the norm of grad P (NLP units); ``eps_x`` = 1e-13 on
   the length of an accepted step relative to 1 + |x| (stagnation in floating
   point; an absolute step test would stop early, since steps right after

@@ -86,7 +86,7 @@ def _template(L: Layout, lo, hi, o, delta):
     eq = lo == hi
     fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
     blocks = {"wlo": ~eq & fin_lo, "whi": ~eq & fin_hi, "weq": eq, "lo": np.where(fin_lo, lo, 0.0),
-              "hi": np.where(fin_hi, hi, 0.0), "teq": np.where(eq, lo, 0.0)}
+              "hi": np.where(fin_hi, hi, 0.0), "teq": np.where(eq, lo, 0.0), "beta": np.ones(len(lo))}
     q = np.zeros(L.nq)
     for name, val in blocks.items():
         q[L.qsl(name)] = val

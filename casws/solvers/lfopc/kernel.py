@@ -223,7 +223,7 @@ class Kernel:
         mu1, fs = qm[L.qsl("opts")][QOPTS.index("mu1")], Sm[L.idx("fscale")]
         xa = Sm[0:n]
         Ga, Ja, gfa = GJ(xa, th_m)
-        lam = 2 * mu1 / fs * A_m * (Ga - t_m)
+        lam = 2 * mu1 / fs * A_m * qm[L.qsl("beta")] * (Ga - t_m)
         for _ in range(AL_ITER):
             mvec = lam + AL_RHO * A_m * (Ga - t_m)
             xa = xa + self.al_dx(gfa, Ja, self.HL(xa, th_m, mvec), A_m, mvec)
@@ -324,6 +324,7 @@ class Kernel:
         q[L.qsl("lo")] = np.where(fin_lo, lo, 0.0)
         q[L.qsl("hi")] = np.where(fin_hi, hi, 0.0)
         q[L.qsl("teq")] = np.where(is_eq, lo, 0.0)
+        q[L.qsl("beta")] = 1.0
         return q
 
     def fast_fold(self, c):

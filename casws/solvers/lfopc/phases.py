@@ -28,7 +28,7 @@ import numpy as np
 
 from .step import CONV_G, CONV_X, RUNNING, SCALARS, STATUS_WORD, NPOps, SXOps, lfop_step
 
-__all__ = ["PSCALARS", "QOPTS", "FINISHED", "Layout", "lfopc_step", "step_parts", "parameters",
+__all__ = ["PSCALARS", "QOPTS", "FINISHED", "Layout", "lfopc_step", "step_parts", "row_weights", "parameters",
            "initial_state", "run_phases", "Outcome", "phase_report"]
 
 # Scalar slots of the LFOPC phase machine, after the active masks alo, ahi.
@@ -67,11 +67,11 @@ class Layout:
         ph = [S[o + j] for j in range(len(PSCALARS))]
         return run, alo, ahi, ph
 
-    # q = [theta, wlo, whi, weq, lo, hi, teq, opts]
+    # q = [theta, wlo, whi, weq, lo, hi, teq, beta, opts]
     def qsl(self, name):
         """Slice of a named block of q."""
         sizes = {"theta": self.npar, "wlo": self.mg, "whi": self.mg, "weq": self.mg, "lo": self.mg,
-                 "hi": self.mg, "teq": self.mg, "opts": len(QOPTS)}
+                 "hi": self.mg, "teq": self.mg, "beta": self.mg, "opts": len(QOPTS)}
         start = 0
         for b, sz in sizes.items():
             if b == name:
@@ -98,6 +98,7 @@ class _Parts(NamedTuple):
     lo: object
     hi: object
     teq: object
+    beta: object
     opts: list
     mu0: object
     mu1: object
@@ -108,7 +109,8 @@ def _parts(L: Layout, S, q) -> _Parts:
     run, alo, ahi, ph = L.unpack(S)
     o = q[L.qsl("opts")]
     return _Parts(run, alo, ahi, ph, q[L.qsl("theta")], q[L.qsl("wlo")], q[L.qsl("whi")], q[L.qsl("weq")],
-                  q[L.qsl("lo")], q[L.qsl("hi")], q[L.qsl("teq")], [o[j] for j in range(6)], o[6], o[7], o[8])
+                  q[L.qsl("lo")], q[L.qsl("hi")], q[L.qsl("teq")], q[L.qsl("beta")], [o[j] for j in range(6)], o[6],
+                  o[7], o[8])
 
 
 def lfopc_step(W, L: Layout, S, q, penalty):
@@ -140,9 +142,11 @@ def _penalty_params(W, P: _Parts):
     # Phase 0 / 1 (B.6): f + mu [sum h^2 + sum beta_j g_j^2].
     # Phase 2, pinned (B.7): mu1 [sum h^2 + sum_active g^2], f dropped.
     # Phase 2 keeping f: B.6 with the active inequalities two-sided.
-    w2 = weq + in_p2 * act
+    # beta_j: the row weights of the solve (:func:`row_weights`), which give every row the same
+    # stiffness in x: the penalty's curvature along a row is 2 mu beta_j |grad G_j|^2.
+    w2 = (weq + in_p2 * act) * P.beta
     t2 = teq * weq + in_p2 * (alo * lo + ahi * hi)
-    one = (1 - in_p2 * act) * (1 - drop_f)
+    one = (1 - in_p2 * act) * (1 - drop_f) * P.beta
     qpen = W.cat(P.theta, mu, where(probe, 1.0, fscale * (1 - drop_f)), P.wlo * one, P.whi * one, w2, lo, hi, t2)
     return qpen, probe
 
@@ -239,11 +243,24 @@ def step_parts(L: Layout):
 # --------------------------------------------------------------------------
 # Running the phases, and reading the state they end in.
 # --------------------------------------------------------------------------
-def parameters(L: Layout, template, p, delta, o) -> np.ndarray:
+def row_weights(J) -> np.ndarray:
+    """The weights beta_j (B.6) of the rows of G with Jacobian ``J`` (mg x n) at the start:
+    1 / |grad G_j|^2 where that gradient is longer than 1, else 1.  The penalty's curvature
+    along a row, 2 mu beta_j |grad G_j|^2, is then at most 2 mu for every row: an angle limit
+    of a short leg (a gradient of 20 in NLP units, against about 1 for the leg lengths) no longer
+    makes the trajectory 400 times stiffer, with a time step 20 times shorter, and x*(mu) lies
+    within |grad f| / (2 mu) of every row in x whatever the row's units."""
+    nrm2 = np.einsum("ij,ij->i", J, J) if J.size else np.zeros(len(J))
+    return np.where(np.isfinite(nrm2) & (nrm2 > 1.0), 1.0 / np.where(nrm2 > 1.0, nrm2, 1.0), 1.0)
+
+
+def parameters(L: Layout, template, p, delta, o, beta=None) -> np.ndarray:
     """The parameter vector q of one solve: ``template`` (the per-row blocks of the kernel) with
-    the problem parameters p and the option block (``o``: the options, ``delta``: DELTA)."""
+    the problem parameters p, the row weights ``beta`` (:func:`row_weights`; default 1) and the
+    option block (``o``: the options, ``delta``: DELTA)."""
     q = template.copy()
     q[L.qsl("theta")] = p
+    q[L.qsl("beta")] = 1.0 if beta is None else beta
     q[L.qsl("opts")] = [delta, o.eps_g, o.eps_x, o.max_iter, o.m, o.delta1, o.mu0, o.mu1,
                         1.0 if o.phase2_unpinned == "keep_f" else 0.0]
     return q

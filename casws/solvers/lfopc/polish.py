@@ -142,7 +142,7 @@ class _Polish:
         return gf, G, J, H
 
 
-def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol):
+def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol, beta=None):
     """Newton polish of the LFOPC point ``x_lf`` on its active set (module docstring).
 
     1. Newton on the active set LFOPC identified (Gauss-Newton when it pins
@@ -153,7 +153,8 @@ def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol):
        largest first, at most :data:`MAX_SUBSETS`; the valid point with the
        lowest f wins.
 
-    ``mu``: the penalty parameter over the objective scale.  Returns ``(x,
+    ``mu``: the penalty parameter over the objective scale, ``beta`` the row
+    weights of the solve (:func:`.phases.row_weights`).  Returns ``(x,
     ok, info, n_evaluations)``.
     """
     lo, hi, is_eq = k.lo, k.hi, k.is_eq
@@ -162,6 +163,7 @@ def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol):
     ctx.first = (gf0, G0, J0)
     # Penalty multipliers (B.6): d/dG of mu * violation^2 = 2 mu violation,
     # signed as multipliers of G in the Lagrangian f + lam' G.
+    mu = mu * (1.0 if beta is None else np.asarray(beta, float))
     lam_pen = np.where(act_hi, 2 * mu * (G0 - hi), 0.0) - np.where(act_lo, 2 * mu * (lo - G0), 0.0)
     ctx.lam_pen = np.where(is_eq, 2 * mu * (G0 - lo), lam_pen)
     viol0 = float(np.max(np.abs(G0 - np.clip(G0, lo, hi)), initial=0.0))

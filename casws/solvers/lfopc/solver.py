@@ -5,6 +5,7 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from ..base import RawResult, Solver, register
@@ -12,7 +13,7 @@ from ...nlp import Problem
 from .kernel import Kernel
 from .library import KernelLibrary
 from .options import LfopcOptions, default_delta
-from .phases import Outcome, parameters, phase_report, run_phases
+from .phases import Outcome, parameters, phase_report, row_weights, run_phases
 from .polish import compiled_polish, polish, verify
 
 __all__ = ["LfopcSolver"]
@@ -135,7 +136,7 @@ class LfopcSolver(Solver):
             raise RuntimeError(f"LFOPC compilation failed: {e.compile_error}")
         regime = "python" if self.opts.regime == "python" else k.regime
         delta = default_delta(problem, p) if o.delta is None else o.delta
-        q = parameters(k.L, k.q_template, p, delta, o)
+        q = parameters(k.L, k.q_template, p, delta, o, self._row_weights(k, x0, p))
         dt = e.last_dt if (o.warm_dt and e.last_dt) else o.dt0
         raw = self._attempt(e, x0, p, q, dt, o.f_scale, o, regime, delta)
         if not raw.converged and o.retry and raw.status != "nonfinite":
@@ -153,6 +154,14 @@ class LfopcSolver(Solver):
                                   "first_iterations": raw.iterations}
             raw = raw2
         return raw
+
+    @staticmethod
+    def _row_weights(k: Kernel, x0, p):
+        """beta (:func:`.phases.row_weights`) from the Jacobian of G at x0 (1 where it is not finite)."""
+        if k.L.mg == 0:
+            return None
+        _, J, _ = k.GJ(ca.DM(np.asarray(x0, float)), ca.DM(np.asarray(p, float)))
+        return row_weights(np.asarray(J, float).reshape(k.L.mg, k.L.n))
 
     def _attempt(self, e: _Entry, x0, p, q, dt, f_scale, o, regime, delta) -> RawResult:
         """One LFOPC run (phases -1 to 2) and its polish."""
@@ -177,13 +186,13 @@ class LfopcSolver(Solver):
             info["polish"] = None
             return RawResult(x=out.x, converged=True, status="converged", message="LFOPC without polish",
                              iterations=iters, n_f=n_eval, n_grad=n_eval, info=info)
-        x, ok, info["polish"], nev = self._polish(k, out, pol, p, o, has_g)
+        x, ok, info["polish"], nev = self._polish(k, out, pol, p, o, has_g, q[k.L.qsl("beta")])
         n_eval += nev
         return RawResult(x=x, converged=ok, status="converged" if ok else "polish_failed",
                          message=info["polish"].get("message", ""), iterations=iters, n_f=n_eval,
                          n_grad=n_eval, info=info)
 
-    def _polish(self, k: Kernel, out: Outcome, pol, p, o, has_g):
+    def _polish(self, k: Kernel, out: Outcome, pol, p, o, has_g, beta):
         """``(x, ok, info, evaluations)``: the compiled call's polish on LFOPC's active set
         (Gauss-Newton when it pins the point, augmented-Lagrangian Newton otherwise) if it
         passes :func:`~.polish.verify`, else the Python polish (:func:`~.polish.polish`)."""
@@ -193,4 +202,4 @@ class LfopcSolver(Solver):
             rec["method"] = "compiled " + ("Gauss-Newton" if out.pinned else "augmented-Lagrangian Newton")
             return xg, True, {"rounds": [rec], "message": "converged"}, 0
         mu_f = (o.mu1 if has_g else o.mu0) / max(float(out.fscale), 1e-300)
-        return polish(k, out.x, p, out.alo, out.ahi, mu_f, o.polish_iter, self.feas_tol)
+        return polish(k, out.x, p, out.alo, out.ahi, mu_f, o.polish_iter, self.feas_tol, beta)
