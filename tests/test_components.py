@@ -1,8 +1,10 @@
-"""casws.tracing.components.near_contacts: loops closer than the resolution are reported as
-limitations (components that may touch, a void that a slit may join to the outside, voids that may
-be one), loops farther apart are not."""
+"""casws.tracing.components: loops closer than the resolution are reported as limitations
+(components that may touch, a void that a slit may join to the outside, voids that may be one),
+loops farther apart are not; a void outside every outer loop is dropped when thin, else missing."""
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -50,3 +52,22 @@ def test_voids_near_each_other_and_components_near_each_other():
     assert len(notes) == 1 and "components 0 and 1" in notes[0] and "may touch" in notes[0]
     c = _loop((2.5, 0), 1.0, "outer", 1)                                          # 0.5 apart
     assert near_contacts(_NoCrossings(h), [a, c]) == []
+
+
+def test_a_void_outside_every_outer_loop_is_dropped_when_thin_else_missing():
+    """A void must be a hole of a component.  components() gives one in no outer loop the
+    component -1; stray_voids drops it when its inscribed disc (at most 4 |area| / perimeter
+    across) is below the guarantee of 6 cells, and reports it missing otherwise."""
+    from casws.tracing.components import components, stray_voids
+    h = 0.01
+    outer = _loop((0, 0), 1.0, "outer", -1)
+    sliver = _loop((3, 0), 0.02, "void", -1)               # 4 A / P = 0.02 < 0.06
+    big = _loop((-3, 0), 0.5, "void", -1)                  # 4 A / P = 0.5
+    inner = _loop((0, 0), 0.3, "void", -1)
+    loops = [outer, sliver, big, inner]
+    components(SimpleNamespace(classification=SimpleNamespace(h=h)), loops)
+    assert [lp.component for lp in loops] == [0, -1, -1, 0]
+    keep, notes, missing = stray_voids(h, loops)
+    assert keep == [outer, big, inner]
+    assert len(notes) == 1 and "outside every outer loop near (3.02, 0)" in notes[0] and "dropped" in notes[0]
+    assert len(missing) == 1 and "near (-2.5, 0)" in missing[0]

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry import dist_to_polyline, inside, shoelace
+from .options import GUARANTEE_CELLS
 
-__all__ = ["components", "near_contacts"]
+__all__ = ["components", "near_contacts", "stray_voids"]
 
 
 def components(ctx, loops):
@@ -43,6 +44,29 @@ def components(ctx, loops):
             best = min(around, key=lambda j: abs(shoelace(loops[j].xy)), default=None)
             lp.component = num[find(best)] if best is not None else -1
     return contacts
+
+
+def stray_voids(h, loops):
+    """Void loops that lie in no outer loop (:func:`components` gave them component -1): a void
+    must be a hole of a component.  A sliver traced at a tip narrower than the resolution (its
+    signed area a rounding error) is one; when its inscribed disc, at most 2 |area| / perimeter
+    in radius, is below the guarantee (:data:`.options.GUARANTEE_CELLS` cells across) it is
+    dropped and noted, else it is missing.  Returns ``(loops kept, limitations, missing)``."""
+    keep, notes, missing = [], [], []
+    for lp in loops:
+        if lp.kind != "void" or lp.component != -1:
+            keep.append(lp)
+            continue
+        xy = lp.xy
+        per = float(np.hypot(*np.diff(np.vstack([xy, xy[:1]]), axis=0).T).sum())
+        p = xy[0]
+        if 4.0 * abs(shoelace(xy)) / max(per, 1e-300) < GUARANTEE_CELLS * h:
+            notes.append(f"a loop of {len(xy)} points outside every outer loop near ({p[0]:.6g}, {p[1]:.6g}), "
+                         f"narrower than the resolution, dropped")
+        else:
+            keep.append(lp)
+            missing.append(f"a void loop lies outside every outer loop near ({p[0]:.6g}, {p[1]:.6g})")
+    return keep, notes, missing
 
 
 def near_contacts(cr, loops, cells=3.0):

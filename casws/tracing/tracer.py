@@ -14,7 +14,7 @@ from ..workspaces import check_spec, dextrous_empty, inclusive_model, orientatio
 from .checks import crossings, lattice_mismatches, segments_off_band
 from .chord import ChordFollower
 from .classify import classify
-from .components import components, near_contacts
+from .components import components, near_contacts, stray_voids
 from .context import ClassSpec, Problems, TraceContext
 from .loops import trace_loops, unexplained_verdict
 from .options import GUARANTEE_CELLS, METHODS, StopTrace, TraceOptions
@@ -124,34 +124,44 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
                 ctx.log.add(f"{len(sel)} points of the classification show a {what} not traced, the first near "
                             f"({sel[0][0]:.6g}, {sel[0][1]:.6g})")
     if not stopped:
-        bad = lattice_mismatches(cls, ctx.membership, loops, cls.h)
-        if len(bad) and len(far) == 0:
-            ctx.log.add(f"{len(bad)} points of the classification lie on the wrong side of the traced "
-                        f"boundary, the first at ({bad[0][0]:.6g}, {bad[0][1]:.6g})")
-        off = sum(len(segments_off_band(cls, lp, cls.h)) for lp in loops)
-        if off:
-            ctx.log.add(f"{off} boundary segments leave the boundary by more than the resolution")
-        open_ = [lp for lp in loops if not lp.closed]
-        if open_:
-            p = open_[0].xy[0]
-            ctx.log.add(f"{len(open_)} loops did not close within their step budget (K_max = {ctx.options.k_max}), "
-                        f"the first from near ({p[0]:.6g}, {p[1]:.6g})")
-        pocket, undecided = open_messages(ctx, loops)
-        for msg in pocket:
-            ctx.log.add(msg)
-        limitations += undecided
-        pairs = crossings(loops)
-        if pairs:
-            i, a, _, _ = pairs[0]
-            p = loops[i].xy[a]
-            ctx.log.add(f"{len(pairs)} pairs of boundary segments cross, the first near ({p[0]:.6g}, {p[1]:.6g})")
+        limitations += _final_checks(ctx, cls, loops, len(far))
     contacts = components(ctx, loops)
+    loops, thin, stray = stray_voids(ctx.classification.h, loops)
+    limitations += thin
+    for msg in stray:
+        ctx.log.add(msg)
     if cr is not None and not stopped:
         limitations += near_contacts(cr, loops)
     ws = _result(ctx, model, loops, orient, t0, contacts=contacts, stopped=stopped)
     ws.limitations = list(dict.fromkeys(limitations))
     return ws
 
+
+
+def _final_checks(ctx, cls, loops, n_far):
+    """The checks of the traced loops (the lattice, the band, closure, pockets, crossings): what
+    fails goes to ``ctx.log`` (missing); returns the limitations (undecided pockets)."""
+    bad = lattice_mismatches(cls, ctx.membership, loops, cls.h)
+    if len(bad) and n_far == 0:
+        ctx.log.add(f"{len(bad)} points of the classification lie on the wrong side of the traced "
+                    f"boundary, the first at ({bad[0][0]:.6g}, {bad[0][1]:.6g})")
+    off = sum(len(segments_off_band(cls, lp, cls.h)) for lp in loops)
+    if off:
+        ctx.log.add(f"{off} boundary segments leave the boundary by more than the resolution")
+    open_ = [lp for lp in loops if not lp.closed]
+    if open_:
+        p = open_[0].xy[0]
+        ctx.log.add(f"{len(open_)} loops did not close within their step budget (K_max = {ctx.options.k_max}), "
+                    f"the first from near ({p[0]:.6g}, {p[1]:.6g})")
+    pocket, undecided = open_messages(ctx, loops)
+    for msg in pocket:
+        ctx.log.add(msg)
+    pairs = crossings(loops)
+    if pairs:
+        i, a, _, _ = pairs[0]
+        p = loops[i].xy[a]
+        ctx.log.add(f"{len(pairs)} pairs of boundary segments cross, the first near ({p[0]:.6g}, {p[1]:.6g})")
+    return undecided
 
 
 def _result(ctx, model, loops, orient, t0, empty=None, contacts=(), stopped=None):
