@@ -122,28 +122,19 @@ def test_merlet_M4_centroid_pocket_is_entered(grid_reference):
 #: merlet_M3_centroid with leg limits near the area optimum of scripts/bench_optimize.py: a pocket
 #: of the outside joined to it by a slit whose mouth (about 0.02) is narrower than the shortest
 #: chord (0.5 h, h = 0.078), around (8.51, 3.74).
-M3_SLIT = """\
-name: m3-slit
-base: {D: [0, 0], E: [20, 0], F: [10, 17.23]}
-triangle: {r1: 25, r2: 25, r3: 25, mu: 60deg, working_point: centroid}
-legs:
-  - {name: l1, base: D, platform: A, min: 2.5, max: 10}
-  - {name: l2, base: E, platform: B, min: 6.25, max: 25.1015}
-  - {name: l3, base: F, platform: C, min: 10.4263, max: 25.0748}
-"""
+M3_SLIT = {"l1.min": 2.5, "l1.max": 10, "l2.min": 6.25, "l2.max": 25.1015, "l3.min": 10.4263, "l3.max": 25.0748}
 
 
-def test_slit_narrower_than_the_chord_is_neither_crossed_nor_hidden(tmp_path):
+def test_slit_narrower_than_the_chord_is_neither_crossed_nor_hidden():
     """The chord trace is a simple loop that runs into the pocket (densify once put a point on
     the slit's other wall, and the loop crossed itself); its area is the grid's to 0.1%.  The
     modified ray method closes the mouth (a void), and the result says a slit narrower than the
     resolution may join that void to the outside, where the mouth is."""
+    from casws.design import Design
     from casws.grid import grid_workspace
-    from casws.model import load_model
     from casws.tracing.checks import crossings
-    path = tmp_path / "m3-slit.yaml"
-    path.write_text(M3_SLIT)
-    model = load_model(path)
+    d = Design.from_file(MODELS / "merlet_M3_centroid.yaml", list(M3_SLIT))
+    model = d.at(np.array(list(M3_SLIT.values()), float)).model
     grid = grid_workspace(model, n=300, bbox="tight")
     chord = trace_workspace(model, "chord", "lfopc")
     assert chord.complete, chord.missing
