@@ -136,6 +136,15 @@ def segment_ends(xy, closed=True) -> np.ndarray:
     return np.roll(xy, -1, axis=0) if closed else np.vstack([xy[1:], xy[-1:]])
 
 
+def perimeter(xy, closed=True) -> float:
+    """Length of the polyline ``xy`` (n, 2), closed or open."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    if len(xy) < 2:
+        return 0.0
+    d = segment_ends(xy, closed) - xy                  # open: the last segment has no length
+    return float(np.hypot(d[:, 0], d[:, 1]).sum())
+
+
 def segment_distances(pts, a, b) -> np.ndarray:
     """Distances (n, m) from the points ``pts`` (n, 2) to the segments ``a[j] -> b[j]`` (m, 2 each)."""
     pts, a, b = (np.asarray(v, float).reshape(-1, 2) for v in (pts, a, b))

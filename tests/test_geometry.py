@@ -101,3 +101,10 @@ def test_inside_is_the_even_odd_rule_of_winding():
     got = inside(sq, [[0.5, 0.5], [1.5, 0.5], [0.5, -0.5], [0.5, 0.0], [0.5, 1.0]])
     assert got.tolist() == [True, False, False, True, False]
     assert inside(sq[:2], [[0.5, 0.5]]).tolist() == [False] and inside(sq, np.zeros((0, 2))).size == 0
+
+
+def test_perimeter():
+    from casws.geometry import perimeter
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert perimeter(sq) == 4.0 and perimeter(sq, closed=False) == 3.0
+    assert perimeter(sq[:1]) == 0.0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import dist_to_polyline, inside, shoelace
+from ..geometry import dist_to_polyline, inside, perimeter, shoelace
 from .options import GUARANTEE_CELLS
 
 __all__ = ["components", "near_contacts", "stray_voids"]
@@ -58,7 +58,7 @@ def stray_voids(h, loops):
             keep.append(lp)
             continue
         xy = lp.xy
-        per = float(np.hypot(*np.diff(np.vstack([xy, xy[:1]]), axis=0).T).sum())
+        per = perimeter(xy)
         p = xy[0]
         if 4.0 * abs(shoelace(xy)) / max(per, 1e-300) < GUARANTEE_CELLS * h:
             notes.append(f"a loop of {len(xy)} points outside every outer loop near ({p[0]:.6g}, {p[1]:.6g}), "

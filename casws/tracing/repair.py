@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..geometry import dist_to_polyline, segment_distances
+from ..geometry import dist_to_polyline, perimeter, segment_distances
 from .checks import crossings, lattice_mismatches, segments_off_band
 from .pockets import open_voids
 from .refine import retrace, retrace_runs
@@ -132,10 +132,10 @@ def _enter(ctx, follower, loops, void, i, j):
         far = int((dist_to_polyline(vxy, cxy, closed=True) > 2.0 * h).sum())
         return far + (len(vxy) + 1) * len(crossings([replace(o, points=cand)]))
 
-    perimeter = float(np.hypot(*np.diff(np.vstack([vxy, vxy[:1]]), axis=0).T).sum())
+    length = perimeter(vxy)
     trial = replace(o, points=list(o.points))
     i0 = (j - 1) % len(o.points)                 # a segment either side: room to turn into the slit
-    retrace(replace(ctx, chord=o.chord), follower, trial, i0, i0 + 3, score, extra=1.5 * perimeter)
+    retrace(replace(ctx, chord=o.chord), follower, trial, i0, i0 + 3, score, extra=1.5 * length)
     if score(trial.points) > 0:
         return False
     o.points, o.shortest = trial.points, min(o.shortest, trial.shortest)
