@@ -327,6 +327,15 @@ class Kernel:
         q[L.qsl("beta")] = 1.0
         return q
 
+    @cached_property
+    def _jac_g_fast(self):
+        return FastCall(self.GJ)
+
+    def jac_g(self, x, p) -> np.ndarray:
+        """The Jacobian of G at x (mg x n), through :attr:`GJ`'s buffer (:class:`FastCall`)."""
+        _, J, _ = self._jac_g_fast(np.asarray(x, float), np.asarray(p, float))
+        return J.reshape(self.L.mg, self.L.n, order="F")
+
     def fast_fold(self, c):
         """:attr:`folds` ``[c]`` called on numpy arrays through its buffer (:class:`FastCall`)."""
         F = self.folds[c]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..base import RawResult, Solver, register
@@ -160,8 +159,7 @@ class LfopcSolver(Solver):
         """beta (:func:`.phases.row_weights`) from the Jacobian of G at x0 (1 where it is not finite)."""
         if k.L.mg == 0:
             return None
-        _, J, _ = k.GJ(ca.DM(np.asarray(x0, float)), ca.DM(np.asarray(p, float)))
-        return row_weights(np.asarray(J, float).reshape(k.L.mg, k.L.n))
+        return row_weights(k.jac_g(x0, p))
 
     def _attempt(self, e: _Entry, x0, p, q, dt, f_scale, o, regime, delta) -> RawResult:
         """One LFOPC run (phases -1 to 2) and its polish."""
