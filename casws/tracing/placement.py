@@ -6,7 +6,7 @@ import numpy as np
 
 from .state import TracePoint
 
-__all__ = ["place", "bisect_point", "on_boundary"]
+__all__ = ["place", "place_on_ray", "bisect_point", "on_boundary"]
 
 
 def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev=None):
@@ -57,6 +57,23 @@ def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev
             continue
         return ctx.point_of(problem, r, s1_new_fn(u), w_fixed=w0, kind=kind)
     return None
+
+
+def place_on_ray(ctx, u0, s, t_in, t_out, s1_new_fn, w_prev=None) -> TracePoint:
+    """The boundary point on the ray u0 + t s bracketed by [t_in, t_out] (a member at t_in,
+    none at t_out), placed by problem (i) (2.2.3), or by bisection if that fails."""
+
+    def path(t):
+        return u0[None, :] + np.asarray(t, float)[:, None] * s[None, :]
+
+    def on_ray(u):
+        t = float(np.dot(u - u0, s))
+        slack = (t_out - t_in) + ctx.eps
+        return t_in - slack <= t <= t_out + slack
+
+    u_in, u_out = path(np.array([t_in]))[0], path(np.array([t_out]))[0]
+    pt = place(ctx, ctx.problems.ray, "ray", u_in, u_out, {"u0": u0, "s": s}, s1_new_fn, on_ray, w_prev)
+    return pt if pt is not None else bisect_point(ctx, path, t_out, t_in, s1_new_fn)
 
 
 def bisect_point(ctx, path, t_out, t_in, s1_new_fn, rounds=30) -> TracePoint:

@@ -126,7 +126,7 @@ def densify(ctx, follower_kind, loop, rounds=6):
     length: 1.5 :data:`AREA_BUDGET` times area / perimeter, so that the chords lose at most
     about that fraction of the area.  Returns how many points were inserted.
     """
-    from .placement import bisect_point, place
+    from .placement import place_on_ray
     h = ctx.classification.h
     added = 0
     refused = set()                                    # points whose next segment keeps its deviation
@@ -150,25 +150,13 @@ def densify(ctx, follower_kind, loop, rounds=6):
         new = {}
         for k in far:
             i = int(sel[k])
-            u0, s, t_in, t_out = br.origin[k], br.direction[k], float(br.t_in[k]), float(br.t_out[k])
-
-            def path(t, u0=u0, s=s):
-                return u0[None, :] + np.asarray(t, float)[:, None] * s[None, :]
-
             a_pt = loop.points[i]
 
             def s1_new(u, a_pt=a_pt):
                 return rotate(unit(u - a_pt.u), -0.5 * np.pi)
 
-            def on_ray(u, u0=u0, s=s, t_in=t_in, t_out=t_out):
-                t = float(np.dot(u - u0, s))
-                slack = (t_out - t_in) + ctx.eps
-                return t_in - slack <= t <= t_out + slack
-
-            u_in, u_out = path(np.array([t_in]))[0], path(np.array([t_out]))[0]
-            pt = place(ctx, ctx.problems.ray, "ray", u_in, u_out, {"u0": u0, "s": s}, s1_new, on_ray, a_pt.w)
-            if pt is None:
-                pt = bisect_point(ctx, path, t_out, t_in, s1_new)
+            pt = place_on_ray(ctx, br.origin[k], br.direction[k], float(br.t_in[k]), float(br.t_out[k]), s1_new,
+                              a_pt.w)
             new[i] = pt
         if not new:
             return added
