@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..geometry import segment_gap
+from ..geometry import crosses, segment_gap
 from .options import StopTrace
 from .state import TracePoint
 
@@ -46,7 +46,8 @@ class WalkResult:
     shortest: float = float("inf")
 
 
-def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, known=None) -> WalkResult:
+def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, known=None,
+         until=None) -> WalkResult:
     """Walk the boundary from ``start``.
 
     Without ``end`` the walk runs until the loop closes by (4.11) (:func:`_closes`) or
@@ -54,12 +55,16 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
     it stops at the first point within l of it.  ``known(u) -> bool`` says whether a
     point lies on a loop already traced: three such points in a row stop the walk
     (``reason`` "known"), so that a seed on a traced loop costs three steps, not a loop.
+    ``until(cur, new) -> bool``, once the walk is two chords from its start, ends it after
+    the step cur -> new when true (``reason`` "until"; :mod:`.thin`); such a walk also stops
+    at the end of a tip narrower than its shortest chord (``reason`` "tip").
     """
     pts = [start]
     state = follower.start(ctx, start)
     l = ctx.chord
     on_known = 0
     away = 0.0                   # the farthest the walk has been from its start
+    turn = 0.0                   # the walk's total turning, radians
     local = None                 # (shorter-chord context, the point it is used up to a distance from)
     shortest = l
     for _ in range(max_steps):
@@ -76,6 +81,8 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
             exc.points = list(pts)         # the partial result keeps the walk so far
             raise
         if new is None:
+            if until is not None and len(pts) >= 3:
+                return WalkResult(pts, False, "tip", shortest=shortest)     # (as below: a tip's end)
             return WalkResult(pts, False, f"no boundary point found after ({cur.u[0]:.6g}, {cur.u[1]:.6g})",
                               shortest=shortest)
         if len(pts) >= 2 and float(np.hypot(*(new.u - pts[-2].u))) <= 0.1 * sctx.chord:
@@ -83,15 +90,25 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
             # the chord (a tip, a slit) and the walk turned round.  Step again from the point
             # before with half the chord, and keep the shorter chord past the feature.
             shorter = 0.5 * sctx.chord
-            if shorter >= 0.5 * ctx.h:
+            if shorter >= min(0.5 * ctx.h, 0.25 * ctx.chord):
                 pts.pop()
                 local = (replace(ctx, chord=shorter), pts[-1].u.copy())
                 shortest = min(shortest, shorter)
                 continue
+            if until is not None:
+                # the end of a tip narrower than the shortest chord: the fine walks of
+                # :mod:`.thin` go on from the tip's other side
+                return WalkResult(pts, False, "tip", shortest=shortest)
+            if end is not None:
+                # a re-trace that would turn round and round there: it fails, the stretch stays
+                return WalkResult(pts, False, f"turned round at a tip narrower than the shortest chord near "
+                                              f"({cur.u[0]:.6g}, {cur.u[1]:.6g})", shortest=shortest)
         if known is not None:
             on_known = on_known + 1 if known(new.u) else 0
             if on_known >= 3:
                 return WalkResult(pts + [new], False, "known", shortest=shortest)
+        if until is not None and away > 2.0 * l and until(cur.u, new.u):
+            return WalkResult(pts + [new], True, "until", shortest=shortest)
         if end is not None:
             if float(np.hypot(*(new.u - end))) <= l:
                 # not past the end point, nor so near it that the last segment is a sliver
@@ -102,14 +119,42 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
             # the walk found a point it has found before: it runs round a cycle that does not
             # pass its start (a start on a spur of the loop), which is the loop
             return WalkResult(pts[k:], True, shortest=shortest)
-        elif len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h):
-            # (a walk must have left its start before it can close on it)
+        elif len(pts) >= 3 and (away > 2.0 * max(l, 2.0 * ctx.h) or abs(turn) > 1.75 * np.pi):
+            # (a walk must have left its start before it can close on it, or, round a loop
+            # smaller than that, have turned round once)
             k = _closes(pts, new, l, ctx.h)
             if k is not None:
-                return WalkResult(pts[k:], True, shortest=shortest)     # closing segment: cur -> pts[k]
+                loop = pts[k:] if away > 2.0 * max(l, 2.0 * ctx.h) else _once_round(pts[k:])
+                return WalkResult(loop, True, shortest=shortest)     # closing segment: cur -> pts[k]
+        turn += _turning(pts, new.u)
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
+
+
+def _once_round(pts) -> list:
+    """A walk round a loop smaller than the closing tolerance, less the last points that
+    overlap its start: until no two of its segments cross."""
+    pts = list(pts)
+    while len(pts) > 3:
+        xy = np.array([p.u for p in pts])
+        ends = np.roll(xy, -1, axis=0)
+        n = len(xy)
+        # a pair of segments of the closed polygon that are not neighbours and cross
+        if not any(crosses(xy[a], ends[a], np.stack([xy[a + 2:n - (a == 0)], ends[a + 2:n - (a == 0)]], axis=1))
+                   for a in range(n - 2)):
+            break
+        pts.pop()
+    return pts
+
+
+def _turning(pts, u) -> float:
+    """The signed angle from the walk's last step to the step from its last point to u."""
+    if len(pts) < 2:
+        return 0.0
+    a = pts[-1].u - pts[-2].u
+    b = u - pts[-1].u
+    return float(np.arctan2(a[0] * b[1] - a[1] * b[0], float(np.dot(a, b))))
 
 
 def _repeats(pts, new, tol):
