@@ -38,7 +38,12 @@ The algorithm
    outer loop and the void's loop both cut across (the lattice check cannot see
    that: every point between the two chords is within the tolerance).  The
    outer loop is re-traced into the slit, round the pocket; where it cannot
-   be, the trace is not complete.
+   be, the trace is not complete.  A part narrower than a step's scan (the
+   tip of a thin crescent, a wall between a pocket and the outside, a neck)
+   is stepped across; where crossings are left unexplained next to a loop, or
+   where a walk turned round at a tip, the loop is walked again with a chord of
+   half a cell and the fine walk kept where the checks improve (:mod:`.thin`);
+   a wall so found makes the stretch behind it a void of its own.
 4. *Assemble* (:mod:`.components`, :mod:`.tracer`).  Outer loops run
    counter-clockwise and voids clockwise (the workspace is always on the
    left); each void belongs to the smallest outer loop about it; outer loops
@@ -86,6 +91,7 @@ loops          seeding, walking and refining every loop
 checks         the lattice, band and crossing checks
 repair         re-traces where the checks fail; pockets of the outside entered
 pockets        voids verified bounded by the classification's non-member cells
+thin           parts narrower than a step's scan, followed with a fine chord
 components     components, voids and contacts
 tracer         the driver and the result
 ============== ==============================================================

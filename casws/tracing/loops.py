@@ -23,7 +23,7 @@ from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
 from .walk import walk
 
-__all__ = ["Crossings", "trace_loops", "unexplained_verdict"]
+__all__ = ["Crossings", "trace_loops", "near_unexplained", "unexplained_verdict"]
 
 
 class Crossings:
@@ -100,6 +100,20 @@ def trace_loops(ctx, follower, loops):
     return loops, cr
 
 
+def near_unexplained(cr, loops):
+    """The crossings no traced loop explains, as (indices within two chords of the nearest
+    loop, indices farther)."""
+    un = np.flatnonzero(cr.unexplained(loops))
+    d = np.full(len(un), np.inf)
+    reach = np.zeros(len(un))
+    for lp in loops:
+        if len(lp.xy) >= 2:
+            dl = dist_to_polyline(cr.mid[un], lp.xy, closed=lp.closed)
+            closer = dl < d
+            d[closer], reach[closer] = dl[closer], 2.0 * lp.chord
+    return un[d <= reach], un[d > reach]
+
+
 def unexplained_verdict(ctx, cr, loops):
     """What the crossings no traced loop explains mean, as (missing, limitations) messages.
 
@@ -109,18 +123,9 @@ def unexplained_verdict(ctx, cr, loops):
     result incomplete on its own), so here it is a feature narrower than the resolution: a
     limitation of the result.
     """
-    un = np.flatnonzero(cr.unexplained(loops))
-    if len(un) == 0:
+    near, far = near_unexplained(cr, loops)
+    if len(near) + len(far) == 0:
         return [], []
-    d = np.full(len(un), np.inf)
-    reach = np.zeros(len(un))
-    for lp in loops:
-        if len(lp.xy) >= 2:
-            dl = dist_to_polyline(cr.mid[un], lp.xy, closed=lp.closed)
-            closer = dl < d
-            d[closer], reach[closer] = dl[closer], 2.0 * lp.chord
-    far = un[d > reach]
-    near = un[d <= reach]
     missing, notes = [], []
     small = _below_guarantee(cr, far)
     if small.any():

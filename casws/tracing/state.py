@@ -25,8 +25,8 @@ class TracePoint:
         The outward reference vector (4.10)/(4.13).
     kind : str
         How it was found: ``"seed"``, ``"chord"``, ``"ray"``, ``"bifurcation"``,
-        ``"pi"`` (a P-I point, 4.2.6) or ``"exact"`` (placed by exact bisection
-        after the sub-problem failed).
+        ``"pi"`` (a P-I point, 4.2.6), ``"exact"`` (placed by exact bisection
+        after the sub-problem failed) or ``"fine"`` (by a fine walk of :mod:`.thin`).
     label : str or None
         The (X1X2X3) label of a bifurcation point (4.2.5).
     """

@@ -24,6 +24,7 @@ from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
 from .runner import Runner
 from .state import TraceLog
+from .thin import follow_thin
 
 __all__ = ["trace", "build", "default_chord", "GUARANTEE_CELLS"]
 
@@ -99,6 +100,7 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
         loops, cr = trace_loops(ctx, follower, loops)
         loops, far = repair(ctx, follower, loops)
         loops = merge_slits(ctx, follower, loops)
+        loops = follow_thin(ctx, follower, loops, cr)
         for lp in loops:
             densify(replace(ctx, chord=lp.chord), follower.name, lp)
             tips = collapse_spikes(lp, 10.0 * ctx.eps) if lp.closed else []
@@ -126,6 +128,9 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
     if not stopped:
         limitations += _final_checks(ctx, cls, loops, len(far))
     contacts = components(ctx, loops)
+    limitations += [f"two outer loops come within the resolution of each other at ({c[0]:.6g}, {c[1]:.6g}): one "
+                    f"component by (2.7), touching there at a point or by a neck narrower than the resolution"
+                    for c in contacts]
     loops, thin, stray = stray_voids(ctx.classification.h, loops)
     limitations += thin
     for msg in stray:
