@@ -250,9 +250,9 @@ def test_two_leg_L2_lobes_touch_at_one_point(traced, grid_reference):
     # 2 <= |x| <= 3.25 leave x = 2), so A minus that point is the lobe y > 0 and its mirror
     # image, and both lobes contain (2, 0) in their closure.  A is connected, one component by
     # (2.7) (the thesis traces L2 in one run, Figure 4-7(b)); its interior has two.  The lobes
-    # are cusps meeting tip to tip, a contact of no width: narrower than any resolution, the
-    # tips look like a gap, so the tracer, like the grid, reports two components, and its
-    # limitations name the tips it does not follow.
+    # are cusps meeting tip to tip.  The fine walks (casws.tracing.thin) follow both tips to
+    # within a few cells of (2, 0); the two outer loops then come within the resolution of each
+    # other, and the result is one component with the contact named in its limitations.
     model = load_model(MODELS / "two_leg_L2.yaml")
     r1, R1, r2, R2 = TWO_LEG["two_leg_L2"]
     assert membership(model, np.array([2.0]), np.array([0.0]))[0]
@@ -261,15 +261,18 @@ def test_two_leg_L2_lobes_touch_at_one_point(traced, grid_reference):
     for solver in ("ipopt", "lfopc"):
         ws = traced("two_leg_L2", solver=solver)
         assert ws.complete, ws.missing
-        assert ws.n_components == 2 and ws.n_voids == 0
+        assert ws.n_components == 1 and ws.n_voids == 0
         assert ws.area == pytest.approx(exact, rel=5e-3)
         lobes = [lp for lp in ws.loops if lp.kind == "outer"]
         assert sorted(int(np.sign(lp.xy[:, 1].mean())) for lp in lobes) == [-1, 1]
         for lp in lobes:
             assert shoelace(lp.xy) == pytest.approx(exact / 2, rel=5e-3)
+            # each tip reaches (2, 0) to 0.01 (it was cut 0.1 away before the fine walks)
+            assert np.min(np.hypot(lp.xy[:, 0] - 2.0, lp.xy[:, 1])) < 0.01
+        ((x, y),) = ws.stats["contacts"]
+        assert math.hypot(x - 2.0, y) <= 0.01
         (note,) = ws.limitations
-        x, y = (float(v) for v in note.split("near (")[1].split(")")[0].split(","))
-        assert math.hypot(x - 2.0, y) <= 0.15 and "narrower than the resolution" in note
+        assert "within the resolution" in note and "(2.7)" in note
     # The grid counts the components of its cells' interior: it sees the two lobes apart (no
     # node lies on the contact point), each half of the closed-form area, mirror images.
     ref = grid_reference("two_leg_L2")
