@@ -13,7 +13,9 @@ The checks, each with its tolerance:
     around it has both.  A point closer than ``0.98e-6 D`` to a smooth boundary always passes.
 ``hausdorff``
     Both directed Hausdorff distances between the traced boundary (polygons densified to
-    ``0.002 D``) and the grid's boundary are at most ``1% D``.
+    ``0.002 D``) and the grid's boundary are at most ``1% D``; from the traced boundary, the
+    distance of a point farther than half that from the grid's boundary is its distance to the exact
+    boundary (a tip the grid's nodes do not resolve; :func:`check_hausdorff`).
 ``counts``
     The trace's components and voids equal the grid's, counted as below.
 ``loops``
@@ -157,8 +159,18 @@ def check_points(member, pts, D):
     return out
 
 
-def check_hausdorff(ws: Workspace, grid, D):
-    """Directed Hausdorff distances / D: traced -> grid and grid -> traced, and the failure."""
+def check_hausdorff(ws: Workspace, grid, D, member=None):
+    """Directed Hausdorff distances / D: traced -> boundary and grid -> traced, and the failure.
+
+    Traced -> boundary is the distance of each point of the traced polygons (densified) to the
+    grid's boundary, or, where that exceeds half the tolerance and ``member`` is given, to the exact
+    boundary (:func:`_distance_to_other`, the nearer kind of point found round it): a tip or
+    wall the trace follows beyond what the grid's nodes resolve is not the trace's error, while
+    a segment across a void or beyond the workspace is as far from the exact boundary as from
+    the grid's.  Grid -> traced uses the grid's boundary as it is (what the grid sees, the
+    trace must have).
+    """
+    from casws.geometry import dist_to_polyline
     loops = [(lp.xy, lp.closed) for lp in ws.loops if len(lp.points)]
     ref = [(np.asarray(lp["points"]), True) for lp in grid.loops]
     if not loops and not ref:
@@ -166,7 +178,13 @@ def check_hausdorff(ws: Workspace, grid, D):
     if not loops or not ref or D == 0:
         return math.inf, math.inf, "one of the trace and the grid is empty"
     step = 0.002 * D
-    h1 = directed_hausdorff(_densify(loops, step), ref) / D
+    pts = _densify(loops, step)
+    d1 = np.min([dist_to_polyline(pts, xy, closed) for xy, closed in ref if len(xy) >= 2], axis=0)
+    if member is not None:
+        for k in np.flatnonzero(d1 > 0.5 * HAUSDORFF_TOL * D):
+            inside = bool(member(pts[k:k + 1, 0], pts[k:k + 1, 1])[0])
+            d1[k] = min(d1[k], _distance_to_other(member, pts[k], inside, D))
+    h1 = float(d1.max()) / D
     h2 = directed_hausdorff(_densify(ref, step), loops) / D
     fail = None
     if max(h1, h2) > HAUSDORFF_TOL:
@@ -492,7 +510,7 @@ def compare(model, ws: Workspace, grid, workspace="maximal", phi=None, phi_range
     kinds = [("P-I point" if flat[k].pi_point else "bifurcation point" if flat[k].bifurcation else "point")
              for k in pts.get("indices", [])]
     pts["kinds"] = {k: kinds.count(k) for k in sorted(set(kinds))}
-    h1, h2, f_haus = check_hausdorff(ws, grid, D)
+    h1, h2, f_haus = check_hausdorff(ws, grid, D, member)
     topo = grid_counts(member, grid, D)
     f_counts = None
     if (ws.n_components, ws.n_voids) != (topo["components"], topo["voids"]):

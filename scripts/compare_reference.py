@@ -4,7 +4,7 @@ The model-by-method-by-solver matrix that the test suite leaves to a script: for
 model (or those named), method and solver, the checks of the random-design campaign
 (``scripts/campaign_check.py``: area within 0.5%, every point on the boundary within
 1e-6 of the diameter, Hausdorff distance within 1% both ways, components and voids as
-the grid counts them, loops simple), a verdict (correct, incomplete, WRONG), the
+the grid counts them, loops simple), a verdict (correct, limited, incomplete, WRONG), the
 sub-problems and the seconds.  Prints a table and a summary line, writes JSON.
 
 Usage: ``python scripts/compare_reference.py [--models STEM ...] [--methods chord ray]
@@ -47,7 +47,8 @@ def main(argv=None) -> int:
                 c = cc.compare(model, ws, ref)
                 if c["failed"]:             # a finer grid where only the grid-dependent checks fail
                     c, _ = cc.judge(model, ws, n=2 * args.grid)
-                v = cc.verdict(0 if ws.complete else 1, True, ws.complete, c["failed"])
+                v = cc.verdict(0 if ws.complete else 1, True, ws.complete, c["failed"],
+                               limited=cc.explained(c, ws.limitations))
                 rows.append({"model": stem, "method": method, "solver": solver, "verdict": v, "seconds": sec,
                              "subproblems": ws.stats["subproblems"], "failed_subproblems": ws.stats["failed"],
                              "area": ws.area, "grid_area": ref.area, "area_rel": c["area_rel"],
@@ -59,9 +60,10 @@ def main(argv=None) -> int:
                       f"voids {ws.n_voids}/{c['grid_voids']} {sec:6.2f} s  {'; '.join(c['failed'] + ws.missing)[:120]}",
                       flush=True)
     Path(args.out).write_text(json.dumps(rows, indent=1) + "\n")
-    counts = {k: sum(r["verdict"] == k for r in rows) for k in ("correct", "incomplete", "WRONG")}
+    counts = {k: sum(r["verdict"] == k for r in rows) for k in ("correct", "limited", "incomplete", "WRONG")}
     worst = max((abs(r["area_rel"]) for r in rows if r["area_rel"] == r["area_rel"]), default=0.0)
-    print(f"{len(rows)} traces: {counts['correct']} correct, {counts['incomplete']} incomplete, "
+    print(f"{len(rows)} traces: {counts['correct']} correct, {counts['limited']} limited, "
+          f"{counts['incomplete']} incomplete, "
           f"{counts['WRONG']} WRONG; largest |relative area difference| {worst:.2e}")
     return 0
 
