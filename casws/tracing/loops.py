@@ -23,7 +23,7 @@ from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
 from .walk import walk
 
-__all__ = ["Crossings", "trace_loops", "near_unexplained", "unexplained_verdict"]
+__all__ = ["Crossings", "trace_loops", "near_unexplained", "below_guarantee", "unexplained_verdict"]
 
 
 class Crossings:
@@ -127,7 +127,7 @@ def unexplained_verdict(ctx, cr, loops):
     if len(near) + len(far) == 0:
         return [], []
     missing, notes = [], []
-    small = _below_guarantee(cr, far)
+    small = below_guarantee(cr, far)
     if small.any():
         p = cr.mid[far[small][0]]
         notes.append(f"{int(small.sum())} boundary crossings of the classification, on features smaller than the "
@@ -147,7 +147,7 @@ def unexplained_verdict(ctx, cr, loops):
 
 
 
-def _below_guarantee(cr, idx) -> np.ndarray:
+def below_guarantee(cr, idx) -> np.ndarray:
     """Mask of the crossings ``idx`` whose whole group (:func:`.seeds.crossing_groups`: a
     connected run of the classification's boundary) is among ``idx`` and spans less than the
     guarantee: the boundary of a feature too small to contain a disc of ``GUARANTEE_CELLS``

@@ -24,7 +24,8 @@ together, go down (at a tip: when the fine walk reaches half a cell beyond the
 old loop, and nothing gets worse); otherwise the loops stay as they were and
 what is not followed stays a limitation of the result
 (:func:`.loops.unexplained_verdict`).  The fine walks of a trace solve at most
-as many sub-problems as the trace before them (:data:`BUDGET` at least).
+as many sub-problems as the trace before them, within :data:`BUDGET`, and none
+when a loop is missing (the trace is incomplete whatever they find).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 from ..geometry import segment_distances, shoelace
 from .bifurcation import insert_bifurcations
 from .checks import crossings, lattice_mismatches
-from .loops import near_unexplained
+from .loops import below_guarantee, near_unexplained
 from .seeds import crossing_groups
 from .state import TraceLoop
 from .walk import walk
@@ -49,8 +50,8 @@ FINE_CHORDS = (0.5, 0.25)
 #: points tried per run, and most steps of one fine walk.
 MIN_RUN, MOST_RUNS, STARTS, MOST_STEPS = 3, 6, 2, 400
 #: Most sub-problems all the fine walks of one trace may solve: as many as the trace before them,
-#: and at least this many.
-BUDGET = 200
+#: and at least the first, at most the second of these.
+BUDGET = (200, 600)
 
 
 def follow_thin(ctx, follower, loops, cr):
@@ -59,7 +60,10 @@ def follow_thin(ctx, follower, loops, cr):
     h = ctx.classification.h
     tried = set()
     start = ctx.runner.n_sub
-    stop = start + max(BUDGET, start)
+    stop = start + min(max(BUDGET[0], start), BUDGET[1])
+    _, far = near_unexplained(cr, loops)
+    if len(far) and not below_guarantee(cr, far).all():
+        return loops                                # a loop not traced: incomplete whatever is followed
     for _ in range(MOST_RUNS):
         if ctx.runner.n_sub > stop:
             break
