@@ -55,37 +55,25 @@ BUDGET = (200, 600)
 
 
 def follow_thin(ctx, follower, loops, cr):
-    """Follow the runs of crossings left unexplained next to a closed loop with fine walks
-    (see the module's notes).  Returns the loops (a new list when some changed)."""
+    """Walk again, with fine chords, where a part narrower than the scan shows: runs of
+    crossings left unexplained next to a closed loop, pairs of crossing segments, tips (see the
+    module's notes).  Returns the loops (a new list when some changed)."""
     h = ctx.classification.h
-    tried = set()
     start = ctx.runner.n_sub
     stop = start + min(max(BUDGET[0], start), BUDGET[1])
     _, far = near_unexplained(cr, loops)
     if len(far) and not below_guarantee(cr, far).all():
         return loops                                # a loop not traced: incomplete whatever is followed
+    tried = set()
     for _ in range(MOST_RUNS):
-        if ctx.runner.n_sub > stop:
-            break
-        near, _ = near_unexplained(cr, loops)
-        runs = _runs(cr, near, h, tried)
-        if not runs:
+        runs = _runs(cr, near_unexplained(cr, loops)[0], h, tried)
+        if not runs or ctx.runner.n_sub > stop:
             break
         run = runs[0]
         tried.add(int(run[0]))
         extent = float(np.hypot(*np.ptp(cr.mid[run], axis=0))) + 4.0 * h
-        best = _score(ctx, cr, loops)
-        done = False
-        for li, i in _starts(cr, loops, run):
-            for f in FINE_CHORDS:
-                cand = _attempt(ctx, follower, loops, li, i, f * h, extent)
-                if cand is not None and _score(ctx, cr, cand) < best:
-                    loops, done = cand, True
-                    ctx.progress(f"followed {len(run)} crossings of a part narrower than the resolution with "
-                                 f"a chord of {f:g} cells, near ({cr.mid[run[0]][0]:.6g}, {cr.mid[run[0]][1]:.6g})")
-                    break
-            if done:
-                break
+        loops = _try(ctx, follower, loops, cr, _starts(cr, loops, run), extent, stop,
+                     f"{len(run)} crossings near ({cr.mid[run[0]][0]:.6g}, {cr.mid[run[0]][1]:.6g})")[0]
     loops = _follow_crossings(ctx, follower, loops, cr, stop)
     loops = _follow_tips(ctx, follower, loops, cr, stop)
     if ctx.runner.n_sub > stop:
@@ -93,42 +81,52 @@ def follow_thin(ctx, follower, loops, cr):
     return loops
 
 
+def _try(ctx, follower, loops, cr, starts, extent, stop, what, split=True, beyond=False):
+    """The first fine walk from ``starts`` ((loop, point) pairs), with each of
+    :data:`FINE_CHORDS` in turn, that the checks find less wrong (:func:`_score`; with
+    ``beyond``, no more wrong and reaching half a cell beyond the old loop).  Returns the
+    loops and whether they changed."""
+    h = ctx.classification.h
+    best = _score(ctx, cr, loops)
+    for li, i in starts:
+        for f in FINE_CHORDS:
+            if ctx.runner.n_sub > stop:
+                return loops, False
+            cand = _attempt(ctx, follower, loops, li, i, f * h, extent, stop, split)
+            if cand is None:
+                continue
+            score = _score(ctx, cr, cand)
+            if score < best or (beyond and score == best and _beyond(cand[li], loops[li], 0.5 * h)):
+                ctx.progress(f"followed {what} with a chord of {f:g} cells")
+                return cand, True
+    return loops, False
+
+
 def _follow_crossings(ctx, follower, loops, cr, stop):
     """Segments that cross (a walk that jumped a neck of the outside narrower than its scan, and
-    came back): the loop walked again with the fine chords from the first point of either
-    segment of the first crossing pair, kept where the checks find less wrong."""
-    h = ctx.classification.h
+    came back): the loop walked again from the first point of either segment of the first
+    crossing pair."""
     tried = set()
     for _ in range(MOST_RUNS):
         pairs = crossings(loops)
         if not pairs or ctx.runner.n_sub > stop:
             break
         i, a, j, b = pairs[0]
-        best = _score(ctx, cr, loops)
-        done = False
-        for li, k in ((i, a), (j, b)):
-            key = (li, tuple(np.round(loops[li].points[k].u, 12)))
-            if key in tried or not loops[li].closed:
-                continue
-            tried.add(key)
-            for f in FINE_CHORDS:
-                cand = _attempt(ctx, follower, loops, li, k, f * h, 4.0 * loops[li].chord)
-                if cand is not None and _score(ctx, cr, cand) < best:
-                    loops, done = cand, True
-                    p = cand[li].points[k].u if k < len(cand[li].points) else cand[li].points[0].u
-                    ctx.progress(f"followed a crossing loop with a chord of {f:g} cells near ({p[0]:.6g}, {p[1]:.6g})")
-                    break
-            if done:
-                break
-        if not done:
+        starts = [(li, k) for li, k in ((i, a), (j, b))
+                  if loops[li].closed and (li, tuple(np.round(loops[li].points[k].u, 12))) not in tried]
+        tried |= {(li, tuple(np.round(loops[li].points[k].u, 12))) for li, k in starts}
+        p = loops[i].points[a].u
+        loops, changed = _try(ctx, follower, loops, cr, starts, 4.0 * loops[i].chord, stop,
+                              f"crossing segments near ({p[0]:.6g}, {p[1]:.6g})")
+        if not changed:
             break
     return loops
 
 
 def _follow_tips(ctx, follower, loops, cr, stop):
-    """The tips that a walk turned round at (:func:`_tips`) walked again with the fine chords;
-    a fine walk is kept where it goes on farther than half a cell beyond the loop it replaces,
-    and the checks find no more wrong than before."""
+    """The tips that a walk turned round at (:func:`_tips`) walked again; a fine walk is kept
+    where it goes on farther than half a cell beyond the loop it replaces, and the checks find
+    no more wrong than before."""
     h = ctx.classification.h
     li = 0
     while li < len(loops):
@@ -138,15 +136,10 @@ def _follow_tips(ctx, follower, loops, cr, stop):
                 continue                                # walked with a fine chord already
             if ctx.runner.n_sub > stop:
                 return loops
-            best = _score(ctx, cr, loops)
-            for f in FINE_CHORDS:
-                cand = _attempt(ctx, follower, loops, li, k, f * h, 4.0 * lp.chord)
-                if cand is None or _score(ctx, cr, cand) > best or not _beyond(cand[li], loops[li], 0.5 * h):
-                    continue
-                loops, lp = cand, cand[li]
-                ctx.progress(f"followed a tip narrower than the resolution beyond "
-                             f"({loops[li].points[k].u[0]:.6g}, {loops[li].points[k].u[1]:.6g})")
-                break
+            p = lp.points[k].u
+            loops, changed = _try(ctx, follower, loops, cr, [(li, k)], 4.0 * lp.chord, stop,
+                                  f"a tip near ({p[0]:.6g}, {p[1]:.6g})", split=False, beyond=True)
+            lp = loops[li]
         li += 1
     return loops
 
@@ -219,16 +212,17 @@ def _starts(cr, loops, run):
     return sorted(count, key=lambda k: -count[k])[:STARTS]
 
 
-def _attempt(ctx, follower, loops, li, i, l, extent):
+def _attempt(ctx, follower, loops, li, i, l, extent, stop, split=True):
     """Loop ``li`` walked again from its point i with chord l until the walk passes another of
     its points; the stretch it short-cuts, if it held points, closed into a loop of its own by a
-    second walk.  Returns the new list of loops, or None."""
+    second walk (only with ``split``; else such a walk fails).  Each walk takes at most the
+    sub-problems left before ``stop``.  Returns the new list of loops, or None."""
     lp = loops[li]
     pts = lp.points
     n = len(pts)
     xy = lp.xy
     fctx = replace(ctx, chord=l)
-    steps = int(min(ctx.options.k_max, MOST_STEPS, 3.0 * extent / l + 40))
+    steps = int(min(ctx.options.k_max, MOST_STEPS, 3.0 * extent / l + 40, max(20, stop - ctx.runner.n_sub)))
     hit = {}
 
     direct = float(np.hypot(*(xy[(i + 1) % n] - xy[i])))
@@ -261,6 +255,9 @@ def _attempt(ctx, follower, loops, li, i, l, extent):
     fine = _fine(insert_bifurcations(fctx, walked + [pts[k]], closed=False)[1:-1])
     a_pts = [pts[i]] + fine + [pts[(k + t) % n] for t in range(n - m)]
     rest = [pts[(i + t) % n] for t in range(1, m)]
+    if len(rest) >= 2 and not split:
+        ctx.log.rollback(mark)
+        return None
     out = [TraceLoop(a_pts, True, lp.chord, _kind(a_pts), origin=lp.origin, shortest=min(lp.shortest, l))]
     if len(rest) >= 2:
         back = walk(fctx, follower, rest[-1], steps, end=rest[0].u)
