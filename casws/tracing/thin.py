@@ -64,7 +64,7 @@ def follow_thin(ctx, follower, loops, cr):
     _, far = near_unexplained(cr, loops)
     if len(far) and not below_guarantee(cr, far).all():
         return loops                                # a loop not traced: incomplete whatever is followed
-    tried = set()
+    tried, seen = set(), {}
     for _ in range(MOST_RUNS):
         runs = _runs(cr, near_unexplained(cr, loops)[0], h, tried)
         if not runs or ctx.runner.n_sub > stop:
@@ -72,29 +72,38 @@ def follow_thin(ctx, follower, loops, cr):
         run = runs[0]
         tried.add(int(run[0]))
         extent = float(np.hypot(*np.ptp(cr.mid[run], axis=0))) + 4.0 * h
-        loops = _try(ctx, follower, loops, cr, _starts(cr, loops, run), extent, stop,
+        loops = _try(ctx, follower, loops, cr, _starts(cr, loops, run), extent, stop, seen,
                      f"{len(run)} crossings near ({cr.mid[run[0]][0]:.6g}, {cr.mid[run[0]][1]:.6g})")[0]
-    loops = _follow_crossings(ctx, follower, loops, cr, stop)
-    loops = _follow_tips(ctx, follower, loops, cr, stop)
+    loops = _follow_crossings(ctx, follower, loops, cr, stop, seen)
+    loops = _follow_tips(ctx, follower, loops, cr, stop, seen)
     if ctx.runner.n_sub > stop:
         ctx.progress(f"the fine walks stopped at their budget of {stop - start} sub-problems")
     return loops
 
 
-def _try(ctx, follower, loops, cr, starts, extent, stop, what, split=True, beyond=False):
+def _try(ctx, follower, loops, cr, starts, extent, stop, seen, what, split=True, beyond=False):
     """The first fine walk from ``starts`` ((loop, point) pairs), with each of
-    :data:`FINE_CHORDS` in turn, that the checks find less wrong (:func:`_score`; with
-    ``beyond``, no more wrong and reaching half a cell beyond the old loop).  Returns the
-    loops and whether they changed."""
+    :data:`FINE_CHORDS` in turn (the next only after a walk the checks did not prefer), that
+    the checks find less wrong (:func:`_score`; with
+    ``beyond``, no more wrong and reaching half a cell beyond the old loop).  A point and chord
+    in ``seen`` (walked from before: ``{key: None}`` when no walk came of it) are not walked
+    again.  Returns the loops and whether they
+    changed."""
     h = ctx.classification.h
     best = _score(ctx, cr, loops)
     for li, i in starts:
         for f in FINE_CHORDS:
             if ctx.runner.n_sub > stop:
                 return loops, False
-            cand = _attempt(ctx, follower, loops, li, i, f * h, extent, stop, split)
-            if cand is None:
+            key = (id(loops[li].points[i]), f)
+            if key in seen:                     # walked from before: no walk (None) or not preferred
+                if seen[key] is None:
+                    break
                 continue
+            cand = _attempt(ctx, follower, loops, li, i, f * h, extent, stop, split)
+            seen[key] = None if cand is None else True
+            if cand is None:
+                break                           # no walk: a finer chord is not tried from here
             score = _score(ctx, cr, cand)
             if score < best or (beyond and score == best and _beyond(cand[li], loops[li], 0.5 * h)):
                 ctx.progress(f"followed {what} with a chord of {f:g} cells")
@@ -102,7 +111,7 @@ def _try(ctx, follower, loops, cr, starts, extent, stop, what, split=True, beyon
     return loops, False
 
 
-def _follow_crossings(ctx, follower, loops, cr, stop):
+def _follow_crossings(ctx, follower, loops, cr, stop, seen):
     """Segments that cross (a walk that jumped a neck of the outside narrower than its scan, and
     came back): the loop walked again from the first point of either segment of the first
     crossing pair."""
@@ -116,14 +125,14 @@ def _follow_crossings(ctx, follower, loops, cr, stop):
                   if loops[li].closed and (li, tuple(np.round(loops[li].points[k].u, 12))) not in tried]
         tried |= {(li, tuple(np.round(loops[li].points[k].u, 12))) for li, k in starts}
         p = loops[i].points[a].u
-        loops, changed = _try(ctx, follower, loops, cr, starts, 4.0 * loops[i].chord, stop,
+        loops, changed = _try(ctx, follower, loops, cr, starts, 4.0 * loops[i].chord, stop, seen,
                               f"crossing segments near ({p[0]:.6g}, {p[1]:.6g})")
         if not changed:
             break
     return loops
 
 
-def _follow_tips(ctx, follower, loops, cr, stop):
+def _follow_tips(ctx, follower, loops, cr, stop, seen):
     """The tips that a walk turned round at (:func:`_tips`) walked again; a fine walk is kept
     where it goes on farther than half a cell beyond the loop it replaces, and the checks find
     no more wrong than before."""
@@ -137,7 +146,7 @@ def _follow_tips(ctx, follower, loops, cr, stop):
             if ctx.runner.n_sub > stop:
                 return loops
             p = lp.points[k].u
-            loops, changed = _try(ctx, follower, loops, cr, [(li, k)], 4.0 * lp.chord, stop,
+            loops, changed = _try(ctx, follower, loops, cr, [(li, k)], 4.0 * lp.chord, stop, seen,
                                   f"a tip near ({p[0]:.6g}, {p[1]:.6g})", split=False, beyond=True)
             lp = loops[li]
         li += 1
