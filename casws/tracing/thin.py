@@ -34,10 +34,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..geometry import segment_distances, shoelace
+from ..geometry import dist_to_polyline, rotate, segment_distances, shoelace, unit
 from .bifurcation import insert_bifurcations
 from .checks import crossings, lattice_mismatches
 from .loops import below_guarantee, near_unexplained
+from .options import GUARANTEE_CELLS
+from .placement import place_on_ray
+from .scan import first_switch
 from .seeds import crossing_groups
 from .state import TraceLoop
 from .walk import walk
@@ -167,25 +170,20 @@ def _tips(loop, h) -> list:
     d = np.roll(xy, -1, axis=0) - xy                     # d[k]: the step k -> k+1
     ln = np.hypot(d[:, 0], d[:, 1])
 
-    def back(u, v, lu, lv):
-        return lu * lv > 0.0 and float(np.dot(u, v)) < -0.8 * lu * lv
+    def back(u, v, lu, lv):                              # the steps u and v point opposite ways
+        return (lu * lv > 0.0) & (np.einsum("ij,ij->i", u, v) < -0.8 * lu * lv)
 
-    exact = [p.bif or p.pi for p in pts]
-    out = set()
-    for k in range(n):
-        # (a tip whose sides were walked with chords of a cell or less is as fine as these walks)
-        if not exact[k] and max(ln[k - 1], ln[k]) > h and back(d[k - 1], d[k], ln[k - 1], ln[k]):
-            out.add((k - 1) % n)
-        k1 = (k + 1) % n
-        if (not (exact[k] or exact[k1]) and ln[k] < 2.0 * h and max(ln[k - 1], ln[k1]) > h
-                and back(d[k - 1], d[k1], ln[k - 1], ln[k1])):
-            out.add(k)
-    return sorted(out)
+    exact = np.array([p.bif or p.pi for p in pts])
+    prev, nxt = np.roll(np.arange(n), 1), np.roll(np.arange(n), -1)      # k - 1, k + 1
+    # (a tip whose sides were walked with chords of a cell or less is as fine as these walks)
+    apex = ~exact & (np.maximum(ln[prev], ln) > h) & back(d[prev], d, ln[prev], ln)
+    jump = (~(exact | exact[nxt]) & (ln < 2.0 * h) & (np.maximum(ln[prev], ln[nxt]) > h)
+            & back(d[prev], d[nxt], ln[prev], ln[nxt]))
+    return sorted(set(prev[apex].tolist()) | set(np.flatnonzero(jump).tolist()))
 
 
 def _beyond(new, old, tol) -> bool:
     """Whether a point of the loop ``new`` lies farther than ``tol`` from the loop ``old``."""
-    from ..geometry import dist_to_polyline
     return bool(np.max(dist_to_polyline(new.xy, old.xy, closed=True)) > tol)
 
 
@@ -204,7 +202,7 @@ def _starts(cr, loops, run):
     """(loop, point) pairs to walk from: the first points of the closed loops' segments nearest
     to the run's crossings, the most often nearest first (:data:`STARTS` of them)."""
     best = np.full(len(run), np.inf)
-    key = [None] * len(run)
+    key = np.full((len(run), 2), -1)                     # (loop, segment) nearest each crossing
     for li, lp in enumerate(loops):
         if not lp.closed or len(lp.points) < 3:
             continue
@@ -212,13 +210,14 @@ def _starts(cr, loops, run):
         d = segment_distances(cr.mid[run], xy, np.roll(xy, -1, axis=0))
         j = d.argmin(axis=1)
         dj = d[np.arange(len(run)), j]
-        for r in np.flatnonzero(dj < best):
-            best[r], key[r] = dj[r], (li, int(j[r]))
-    count = {}
-    for k in key:
-        if k is not None:
-            count[k] = count.get(k, 0) + 1
-    return sorted(count, key=lambda k: -count[k])[:STARTS]
+        closer = dj < best
+        best[closer], key[closer, 0], key[closer, 1] = dj[closer], li, j[closer]
+    key = key[key[:, 0] >= 0]
+    if len(key) == 0:
+        return []
+    pairs, first, count = np.unique(key, axis=0, return_index=True, return_counts=True)
+    order = sorted(range(len(pairs)), key=lambda r: (-count[r], first[r]))      # ties: first met
+    return [(int(pairs[r, 0]), int(pairs[r, 1])) for r in order[:STARTS]]
 
 
 def _attempt(ctx, follower, loops, li, i, l, extent, stop, split=True):
@@ -309,40 +308,35 @@ def _cut(walked, u, l):
 
 def _across(ctx, walked):
     """A boundary point on the other side of the tip whose end the walk ``walked`` reached (its
-    last point): across the tip, along the walk's left normal, from the first of its points two
+    last point): across the tip, along the walk's left normal, from the last of its points two
     chords or more before the end; None if the tip is not wide enough there to be crossed."""
-    from ..geometry import rotate, unit
-    from .placement import place_on_ray
-    from .scan import first_switch
     l = ctx.chord
-    end = walked[-1].u
-    for j in range(len(walked) - 2, 0, -1):
-        if float(np.hypot(*(walked[j].u - end))) < 2.0 * l:
-            continue
-        x = walked[j].u
-        nrm = rotate(unit(walked[j + 1].u - walked[j - 1].u), 0.5 * np.pi)     # into the workspace
+    xy = np.array([p.u for p in walked])
+    far = np.flatnonzero(np.hypot(*(xy[1:-1] - xy[-1]).T) >= 2.0 * l) + 1
+    if len(far) == 0:
+        return None
+    j = int(far[-1])
+    x = xy[j]
+    nrm = rotate(unit(xy[j + 1] - xy[j - 1]), 0.5 * np.pi)          # into the workspace
 
-        def path(t, x=x, nrm=nrm):
-            return x[None, :] + np.asarray(t, float)[:, None] * nrm[None, :]
+    def path(t):
+        return x[None, :] + np.asarray(t, float)[:, None] * nrm[None, :]
 
-        def member(p):
-            return ctx.membership.member(p[:, 0], p[:, 1])
+    def member(p):
+        return ctx.membership.member(p[:, 0], p[:, 1])
 
-        t0 = 1e-3 * l
-        if not member(path(np.array([t0])))[0]:
-            return None
-        br = first_switch(member, path, t0, 4.0 * l, 64, False)
-        if br is None:
-            return None
-        u0 = path(np.array([br[0]]))[0]
-        return place_on_ray(ctx, u0, nrm, 0.0, br[1] - br[0], lambda u, nrm=nrm: nrm, walked[j].w)
-    return None
+    t0 = 1e-3 * l
+    if not member(path(np.array([t0])))[0]:
+        return None
+    br = first_switch(member, path, t0, 4.0 * l, 64, False)
+    if br is None:
+        return None
+    u0 = path(np.array([br[0]]))[0]
+    return place_on_ray(ctx, u0, nrm, 0.0, br[1] - br[0], lambda u: nrm, walked[j].w)
 
 
 def _covered(loop, new, h) -> bool:
     """A loop smaller than the guarantee whose points all lie within two cells of the new loops."""
-    from ..geometry import dist_to_polyline
-    from .options import GUARANTEE_CELLS
     xy = loop.xy
     if abs(shoelace(xy)) >= (GUARANTEE_CELLS * h) ** 2:
         return False

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..geometry import crosses, segment_gap
+from ..geometry import segment_gap
 from .options import StopTrace
 from .state import TracePoint
 
@@ -135,15 +135,10 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
 def _once_round(pts) -> list:
     """A walk round a loop smaller than the closing tolerance, less the last points that
     overlap its start: until no two of its segments cross."""
+    from .checks import crossings
+    from .state import TraceLoop
     pts = list(pts)
-    while len(pts) > 3:
-        xy = np.array([p.u for p in pts])
-        ends = np.roll(xy, -1, axis=0)
-        n = len(xy)
-        # a pair of segments of the closed polygon that are not neighbours and cross
-        if not any(crosses(xy[a], ends[a], np.stack([xy[a + 2:n - (a == 0)], ends[a + 2:n - (a == 0)]], axis=1))
-                   for a in range(n - 2)):
-            break
+    while len(pts) > 3 and crossings([TraceLoop(pts, True, 1.0)]):
         pts.pop()
     return pts
 
