@@ -136,6 +136,11 @@ class _Limits:
     arc_lo: np.ndarray      # (a,) arc start (radians, may be < -pi)
     arc_w: np.ndarray       # (a,) arc width in (0, 2 pi)
     empty: bool             # some narrowed interval is empty: no point passes
+    W: np.ndarray           # (4, 3K): [x, y, 1, x^2 + y^2] @ W = [a | b | c] of the K boundary equations
+    lo2: np.ndarray         # (k,) squared leg minima, 0 where there is none
+    hi2: np.ndarray         # (k,) squared leg maxima
+    ring_lo: np.ndarray     # (k,) lo - |p_i|: the necessary condition on |P - b_i|
+    ring_hi: np.ndarray     # (k,) hi + |p_i|
 
 
 class Membership:
@@ -211,11 +216,46 @@ class Membership:
             xi.append(at_xi)
             alo.append(a2)
             aw.append(b2 - a2)
-        out = _Limits(lo=lo, hi=hi, arc_leg=np.array(leg, int), arc_xi=np.array(xi, bool),
-                      arc_lo=np.array(alo, float), arc_w=np.array(aw, float), empty=empty)
+        leg, xi, alo, aw = np.array(leg, int), np.array(xi, bool), np.array(alo, float), np.array(aw, float)
+        out = _Limits(lo=lo, hi=hi, arc_leg=leg, arc_xi=xi, arc_lo=alo, arc_w=aw, empty=empty,
+                      W=self._equations(lo, hi, leg, xi, alo, aw), lo2=np.where(lo > 0, lo, 0.0) ** 2,
+                      hi2=hi ** 2, ring_lo=lo - self.pn, ring_hi=hi + self.pn)
         if len(self._cache) < 64:
             self._cache[key] = out
         return out
+
+    def _equations(self, lo, hi, arc_leg, arc_xi, arc_lo, arc_w) -> np.ndarray:
+        """The matrix W of :class:`_Limits`: every boundary equation's (a, b, c) as linear
+        functions of (x, y, 1, x^2 + y^2), in the order upper leg limits, lower ones (legs
+        with a minimum), arc starts, arc ends."""
+        bx, by = self.bxy[:, 0], self.bxy[:, 1]
+        px, py = self.pxy[:, 0], self.pxy[:, 1]
+        one, zero = np.ones_like(bx), np.zeros_like(bx)
+        # Leg lengths (3.3)/(4.15) with q = P - b_i: |q + R p|^2 - l^2 = a cos + b sin + c with
+        # a = 2 q.p, b = 2 (qy px - qx py), c = |q|^2 + |p|^2 - l^2.
+        a = np.stack([2 * px, 2 * py, -2 * (bx * px + by * py), zero])
+        b = np.stack([-2 * py, 2 * px, 2 * (bx * py - by * px), zero])
+        c0 = bx ** 2 + by ** 2 + px ** 2 + py ** 2
+        has_lo = lo > 0
+        cols = [(a, b, np.stack([-2 * bx, -2 * by, c0 - hi ** 2, one])),
+                (a[:, has_lo], b[:, has_lo], np.stack([-2 * bx, -2 * by, c0 - lo ** 2, one])[:, has_lo])]
+        if len(arc_leg):
+            ends = np.concatenate([arc_lo, arc_lo + arc_w])
+            legs = np.concatenate([arc_leg, arc_leg])
+            at_xi = np.concatenate([arc_xi, arc_xi])
+            nx, ny = -np.sin(ends), np.cos(ends)           # n = R(e) e_y
+            bxi, byi, pxi, pyi = bx[legs], by[legs], px[legs], py[legs]
+            cross_np = nx * pyi - ny * pxi
+            zl = np.zeros_like(nx)
+            # cross(n, q) = -ny x + nx y + (ny bx - nx by), linear in P
+            lin = np.stack([-ny, nx, ny * bxi - nx * byi, zl])
+            const = lambda v: np.stack([zl, zl, v, zl])     # noqa: E731
+            # xi (3.11)-(3.12): cross(R n, q + R p) = cos (qy nx - qx ny) - sin (qy ny + qx nx) + cross(n, p)
+            # zeta (3.13)-(3.14): cross(n, q + R p) = cross(n, q) + cos (nx py - ny px) + sin (nx px + ny py)
+            dot = np.stack([-nx, -ny, nx * bxi + ny * byi, zl])        # -(n . q)
+            cols.append((np.where(at_xi, lin, const(cross_np)), np.where(at_xi, dot, const(nx * pxi + ny * pyi)),
+                         np.where(at_xi, const(cross_np), lin)))
+        return np.hstack([np.hstack([col[j] for col in cols]) for j in range(3)])
 
     # ---------------------------------------------------------- membership
     def member(self, X, Y, slack=0.0) -> np.ndarray:
@@ -231,7 +271,9 @@ class Membership:
         -------
         ndarray of bool with the shape of X.
         """
-        X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
+        X, Y = np.asarray(X, float), np.asarray(Y, float)
+        if X.shape != Y.shape:
+            X, Y = np.broadcast_arrays(X, Y)
         shape = X.shape
         x, y = X.ravel(), Y.ravel()
         lim = self.limits(slack)
@@ -240,9 +282,10 @@ class Membership:
             return out.reshape(shape)
         # A necessary condition for any phi: l_i^min - |p_i| <= |P - b_i| <= l_i^max + |p_i|
         # (triangle inequality on (4.15)); only the points that pass it are examined.
-        qn = np.hypot(x[:, None] - self.bxy[None, :, 0], y[:, None] - self.bxy[None, :, 1])
-        maybe = np.all((qn >= lim.lo - self.pn) & (qn <= lim.hi + self.pn), axis=1)
-        idx = np.flatnonzero(maybe)
+        qn = np.hypot(x[:, None] - self.bxy[:, 0], y[:, None] - self.bxy[:, 1])
+        idx = np.flatnonzero(((qn >= lim.ring_lo) & (qn <= lim.ring_hi)).all(axis=1))
+        if idx.size == x.size and x.size <= _CHUNK:
+            return self._decide(x, y, lim).reshape(shape)
         for k in range(0, idx.size, _CHUNK):
             sel = idx[k:k + _CHUNK]
             out[sel] = self._decide(x[sel], y[sel], lim)
@@ -266,25 +309,24 @@ class Membership:
         themselves need no test.
         """
         a, b, c = self._coefficients(x, y, lim)
+        k = a.shape[1]
         r = np.hypot(a, b)
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = -c / r
-        alpha = np.arctan2(b, a)
-        # a cos + b sin = r cos(phi - alpha); a tangency (|ratio| = 1 up to rounding) is a double root
-        ok = (r > 1e-300) & (np.abs(ratio) <= 1.0 + 1e-12)
-        beta = np.arccos(np.clip(ratio, -1.0, 1.0))
+            # a cos + b sin = r cos(phi - alpha); a tangency (|ratio| = 1 up to rounding) is a
+            # double root; no root (|ratio| > 1, or r = 0): NaN, put onto the window's end below
+            beta = np.where(np.abs(ratio) <= 1.0 + 1e-12, np.arccos(np.clip(ratio, -1.0, 1.0)), np.nan)
         if self.periodic:
             start, length = -math.pi, _TWO_PI
         else:
             start, length = self.window[0], self.window[1] - self.window[0]
-        n = len(x)
-        t = np.empty((n, 2 * a.shape[1] + 2))
-        k = a.shape[1]
-        t[:, :k] = np.mod(alpha + beta - start, _TWO_PI)
-        t[:, k:2 * k] = np.mod(alpha - beta - start, _TWO_PI)
-        okk = np.concatenate([ok, ok], axis=1)
+        alpha = np.arctan2(b, a) - start
+        t = np.empty((len(x), 2 * k + 2))
         tt = t[:, :2 * k]
-        tt[~okk | (tt > length)] = length        # outside the window, or no root: onto the end
+        np.add(alpha, beta, out=t[:, :k])
+        np.subtract(alpha, beta, out=t[:, k:2 * k])
+        np.mod(tt, _TWO_PI, out=tt)
+        np.fmin(tt, length, out=tt)                 # outside the window, or no root (NaN): onto the end
         t[:, 2 * k] = 0.0
         t[:, 2 * k + 1] = length
         t.sort(axis=1)
@@ -292,70 +334,48 @@ class Membership:
         return (mids, t + start) if ends else mids
 
     def _coefficients(self, x, y, lim):
-        """(a, b, c) of every boundary equation, each (N, K)."""
-        qx = x[:, None] - self.bxy[None, :, 0]           # q_i = P - b_i
-        qy = y[:, None] - self.bxy[None, :, 1]
-        px, py = self.pxy[None, :, 0], self.pxy[None, :, 1]
-        # Leg lengths (3.3)/(4.15): |q + R p|^2 - l^2 = 2 (q.p) cos + 2 (qy px - qx py) sin + |q|^2 + |p|^2 - l^2
-        a_len = 2.0 * (qx * px + qy * py)
-        b_len = 2.0 * (qy * px - qx * py)
-        c0 = qx ** 2 + qy ** 2 + px ** 2 + py ** 2
-        has_lo = lim.lo > 0
-        A = [a_len, a_len[:, has_lo]]
-        B = [b_len, b_len[:, has_lo]]
-        C = [c0 - lim.hi[None, :] ** 2, c0[:, has_lo] - lim.lo[None, has_lo] ** 2]
-        if len(lim.arc_leg):
-            ends = np.concatenate([lim.arc_lo, lim.arc_lo + lim.arc_w])
-            legs = np.concatenate([lim.arc_leg, lim.arc_leg])
-            xi = np.concatenate([lim.arc_xi, lim.arc_xi])
-            nx, ny = -np.sin(ends), np.cos(ends)           # n = R(e) e_y
-            qxi, qyi = qx[:, legs], qy[:, legs]
-            pxi, pyi = self.pxy[legs, 0], self.pxy[legs, 1]
-            cross_np = nx * pyi - ny * pxi
-            # xi (3.11)-(3.12): cross(R n, q + R p) = cos (qy nx - qx ny) - sin (qy ny + qx nx) + cross(n, p)
-            # zeta (3.13)-(3.14): cross(n, q + R p) = cross(n, q) + cos (nx py - ny px) + sin (nx px + ny py)
-            A.append(np.where(xi, qyi * nx - qxi * ny, cross_np))
-            B.append(np.where(xi, -(qyi * ny + qxi * nx), nx * pxi + ny * pyi))
-            C.append(np.where(xi, cross_np, nx * qyi - ny * qxi))
-        return np.hstack(A), np.hstack(B), np.hstack(C)
+        """(a, b, c) of every boundary equation, each (N, K), in the order of :meth:`_equations`."""
+        F = np.empty((len(x), 4))
+        F[:, 0] = x
+        F[:, 1] = y
+        F[:, 2] = 1.0
+        F[:, 3] = x * x + y * y
+        abc = F @ lim.W
+        k = lim.W.shape[1] // 3
+        return abc[:, :k], abc[:, k:2 * k], abc[:, 2 * k:]
 
     def feasible(self, X, Y, PHI, lim) -> np.ndarray:
         """Every constraint of ``lim`` at the poses (X, Y, PHI), broadcast together: a bool array.
 
-        Leg lengths (3.5) first, then the joint angles only where the lengths pass.
+        Leg lengths (3.5) and joint angles (3.15)/(3.16), at every pose.
         """
-        c, s = np.cos(PHI), np.sin(PHI)
-        ok = None
-        lo2 = np.where(lim.lo > 0, lim.lo, 0.0) ** 2
-        hi2 = lim.hi ** 2
-        for i in range(len(self.bxy)):
-            (px, py), (bx, by) = self.pxy[i], self.bxy[i]
-            dx = X + c * px - s * py - bx                  # leg vector (3.8), (4.15)
-            dy = Y + s * px + c * py - by
-            sq = dx * dx + dy * dy
-            t = (sq <= hi2[i]) & (sq >= lo2[i])
-            ok = t if ok is None else ok & t
+        X, Y, PHI = np.asarray(X, float), np.asarray(Y, float), np.asarray(PHI, float)
+        c, s = np.cos(PHI)[..., None], np.sin(PHI)[..., None]
+        px, py = self.pxy[:, 0], self.pxy[:, 1]
+        dx = (X[..., None] - self.bxy[:, 0]) + (c * px - s * py)      # leg vector (3.8), (4.15)
+        dy = (Y[..., None] - self.bxy[:, 1]) + (s * px + c * py)
+        sq = dx * dx + dy * dy
+        ok = ((sq <= lim.hi2) & (sq >= lim.lo2)).all(axis=-1)
         if len(lim.arc_leg) == 0:
             return ok
-        sub = np.nonzero(ok)
-        shape = ok.shape
-        Xs = np.broadcast_to(X, shape)[sub][:, None]
-        Ys = np.broadcast_to(Y, shape)[sub][:, None]
-        cs = np.broadcast_to(c, shape)[sub][:, None]
-        ss = np.broadcast_to(s, shape)[sub][:, None]
         legs = lim.arc_leg
-        px, py = self.pxy[legs, 0][None, :], self.pxy[legs, 1][None, :]
-        dx = Xs + cs * px - ss * py - self.bxy[legs, 0][None, :]
-        dy = Ys + ss * px + cs * py - self.bxy[legs, 1][None, :]
-        xi = lim.arc_xi[None, :]
-        # xi: the angle from N_U = R(phi) e_y (3.9), (3.11)-(3.12); zeta: from G_U = e_y (3.10), (3.13)-(3.14)
-        num = np.where(xi, -ss * dy - cs * dx, -dx)
-        den = np.where(xi, -ss * dx + cs * dy, dy)
-        ang = np.arctan2(num, den)
-        good = np.all(np.mod(ang - lim.arc_lo[None, :], _TWO_PI) <= lim.arc_w[None, :], axis=1)
-        ok = ok.copy()
-        ok[sub] = good
+        if ok.size <= _CHUNK:
+            # every pose: on the small arrays of a trace, picking the poses the lengths pass
+            # costs more than the angles
+            return ok & self._arcs_hold(dx[..., legs], dy[..., legs], c, s, lim)
+        sub = np.nonzero(ok)
+        c, s = np.broadcast_to(c[..., 0], ok.shape)[sub][:, None], np.broadcast_to(s[..., 0], ok.shape)[sub][:, None]
+        ok[sub] = self._arcs_hold(dx[sub][:, legs], dy[sub][:, legs], c, s, lim)
         return ok
+
+    @staticmethod
+    def _arcs_hold(dx, dy, c, s, lim):
+        """Whether every joint angle of ``lim`` is in its arc, for the legs' vectors (dx, dy)
+        (..., a) at the orientations with cosine and sine (c, s) (..., 1)."""
+        # xi: the angle from N_U = R(phi) e_y (3.9), (3.11)-(3.12); zeta: from G_U = e_y (3.10), (3.13)-(3.14)
+        xi = lim.arc_xi
+        ang = np.arctan2(np.where(xi, -s * dy - c * dx, -dx), np.where(xi, -s * dx + c * dy, dy))
+        return np.all(np.mod(ang - lim.arc_lo, _TWO_PI) <= lim.arc_w, axis=-1)
 
     # ------------------------------------------------------------ margins
     @cached_property

@@ -329,8 +329,10 @@ class Workspace:
         # merge nearly collinear ones, and repeat a loop's last vertex)
         with matplotlib.rc_context({"path.simplify": False}):
             fig = Figure(figsize=(6, 6))
+            # fixed margins for the title and tick labels: tight_layout would lay the text out
+            # once more, a third of the time to draw the figure
+            fig.subplots_adjust(left=0.12, right=0.97, bottom=0.07, top=0.95)
             self.plot(fig.subplots())
-            fig.tight_layout()
             title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
                     f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
             save_figure(fig, path, dpi=130, metadata={"Title": title})

@@ -99,34 +99,41 @@ def segments_off_band(cls, loop, tol):
 def crossings(loops):
     """Pairs of crossing segments: ``(i, a, j, b)`` for segment a of loop i and segment b of
     loop j (i == j: the loop crosses itself; neighbouring segments are not pairs)."""
-    segs = []
+    P, Q, loop, seg, size = [], [], [], [], []
     for i, lp in enumerate(loops):
         xy = lp.xy
         if len(xy) < 3:
             continue
-        e = segment_ends(xy, lp.closed)
-        for a in range(len(xy)):
-            segs.append((i, a, len(xy), xy[a], e[a]))
-    if not segs:
+        P.append(xy)
+        Q.append(segment_ends(xy, lp.closed))
+        loop.append(np.full(len(xy), i))
+        seg.append(np.arange(len(xy)))
+        size.append(np.full(len(xy), len(xy)))
+    if not P:
         return []
-    P = np.array([s[3] for s in segs])
-    Q = np.array([s[4] for s in segs])
+    P, Q = np.vstack(P), np.vstack(Q)
+    loop, seg, size = np.concatenate(loop), np.concatenate(seg), np.concatenate(size)
     lo, hi = np.minimum(P, Q), np.maximum(P, Q)
+    # sweep in x: only segments whose x ranges overlap are compared, all such pairs at once
+    order = np.argsort(lo[:, 0], kind="stable")
+    n = len(order)
+    end = np.searchsorted(lo[order, 0], hi[order, 0], side="right")
+    cnt = np.maximum(end - np.arange(n) - 1, 0)
     out = []
-    order = np.argsort(lo[:, 0])
-    # sweep in x: only segments whose x ranges overlap are compared
-    for k, ia in enumerate(order):
-        cand = order[k + 1:]
-        cand = cand[lo[cand, 0] <= hi[ia, 0]]
-        if len(cand) == 0:
-            continue
-        cand = cand[(lo[cand, 1] <= hi[ia, 1]) & (hi[cand, 1] >= lo[ia, 1])]
-        hit = cand[_proper_cross_many(P[ia], Q[ia], P[cand], Q[cand])]
-        for ib in hit:
-            (i, a, n, _, _), (j, b, _, _, _) = segs[ia], segs[ib]
-            if i == j and (abs(a - b) <= 1 or abs(a - b) == n - 1):
-                continue
-            out.append((i, a, j, b) if (i, a) <= (j, b) else (j, b, i, a))
+    for k0 in range(0, n, 256):                  # blocks of segments bound the pairs' memory
+        c = cnt[k0:k0 + 256]
+        first = np.repeat(np.arange(k0, k0 + len(c)), c)
+        second = first + 1 + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
+        ia, ib = order[first], order[second]
+        near = (lo[ib, 1] <= hi[ia, 1]) & (hi[ib, 1] >= lo[ia, 1])
+        ia, ib = ia[near], ib[near]
+        hit = _proper_cross_many(P[ia], Q[ia], P[ib], Q[ib])
+        ia, ib = ia[hit], ib[hit]
+        gap = np.abs(seg[ia] - seg[ib])
+        keep = (loop[ia] != loop[ib]) | ((gap > 1) & (gap != size[ia] - 1))
+        for a, b in zip(ia[keep].tolist(), ib[keep].tolist()):
+            x, y = (int(loop[a]), int(seg[a])), (int(loop[b]), int(seg[b]))
+            out.append(x + y if x <= y else y + x)
     return out
 
 
