@@ -3,7 +3,9 @@
 Importing matplotlib and drawing a workspace take about a second of a
 ``python -m casws.trace`` run, as much as tracing a small design.  So the
 command starts ``python -m casws.plot_process`` before it traces: that
-interpreter imports matplotlib on the other core meanwhile, then waits for one
+interpreter imports matplotlib on the other core meanwhile, draws a throwaway
+figure (the first figure of a process loads its fonts) unless a request is
+already there, then waits for one
 request on stdin (a JSON line ``{"result": PATH, "png": PATH}``), reads the
 result that the run has written (:meth:`casws.result.Workspace.from_json`),
 saves its figure (:meth:`~casws.result.Workspace.save_plot`) and answers ``ok``
@@ -90,6 +92,8 @@ def _serve() -> int:
     for name in ("matplotlib.figure", "matplotlib.backends.backend_agg"):    # the slow imports, first
         importlib.import_module(name)
     from .result import Workspace
+    if not select.select([sys.stdin], [], [], 0)[0]:
+        _warm_up()                                 # while the run still traces
     line = sys.stdin.readline()
     if not line.strip():
         return 0                                   # the run closed the pipe: nothing to draw
@@ -103,5 +107,23 @@ def _serve() -> int:
     return 0
 
 
+def _warm_up() -> None:
+    """Draw a small throwaway figure: the first figure of a process loads fonts and fills caches
+    (a third of the time to draw a workspace), so that the run's figure does not wait for that."""
+    import io
+
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(2, 2))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], ".-")
+    ax.annotate("x", (0.5, 0.5), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    ax.set_title("x", fontsize=9)
+    fig.savefig(io.BytesIO(), format="png", dpi=50)
+
+
 if __name__ == "__main__":
-    sys.exit(_serve())
+    status = _serve()
+    sys.stdout.flush()
+    # no interpreter teardown (a sixth of a second with matplotlib loaded): the run waits for
+    # this process to end, and everything it wrote is closed
+    os._exit(status)

@@ -7,6 +7,7 @@ sum of the signed shoelace areas of the loops.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -19,6 +20,9 @@ __all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding"
            "segment_distances", "check_result"]
 
 SCHEMA = "casws.result/1"
+
+
+_XY = namedtuple("_XY", "x y")       # a marker's place in Workspace.plot
 
 
 @dataclass
@@ -300,17 +304,19 @@ class Workspace:
             ax.plot(line[:, 0], line[:, 1], "-", color="#08519c" if lp.kind == "outer" else "#a50f15", lw=0.8,
                     gid=f"loop-{i}-{lp.kind}")
             ax.plot(xy[:, 0], xy[:, 1], ".", color="k", ms=2)
+        # one artist per kind of marker (an artist per point costs more to draw than its pixels)
+        markers = ((self.bifurcation_points, "o", "#d62728", 4), (self.pi_points, "s", "#2ca02c", 4),
+                   ([_XY(*rp[:2]) for rp in self.radiating_points], "+", "k", 9),
+                   ([_XY(bx, by) for bx, by in self.base.values()], "^", "#444444", 6))
+        for pts, marker, color, ms in markers:
+            if pts:
+                ax.plot([p.x for p in pts], [p.y for p in pts], marker, color=color, ms=ms, ls="none")
         for p in self.bifurcation_points:
-            ax.plot(p.x, p.y, "o", color="#d62728", ms=4)
             if labels and p.label:
                 ax.annotate(p.label, (p.x, p.y), textcoords="offset points", xytext=(3, 3), fontsize=7)
         for p in self.pi_points:
-            ax.plot(p.x, p.y, "s", color="#2ca02c", ms=4)
             ax.annotate("i", (p.x, p.y), textcoords="offset points", xytext=(3, -9), fontsize=9, color="#2ca02c")
-        for rp in self.radiating_points:
-            ax.plot(rp[0], rp[1], "+", color="k", ms=9)
         for name, (bx, by) in self.base.items():
-            ax.plot(bx, by, "^", color="#444444", ms=6)
             ax.annotate(name, (bx, by), textcoords="offset points", xytext=(4, -10), fontsize=7)
         title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area {self.area:.4g}"
         if not self.complete:

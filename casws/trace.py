@@ -69,28 +69,44 @@ def _main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 complete, 1 incomplete, 2 bad input)."""
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(protect_negative_values(argv, CLASS_OPTIONS))
+    error = _argument_error(args)
+    if error:
+        return cli_error(error)
+    from .plot_process import PlotProcess
+    with PlotProcess() as plotter:          # matplotlib loads while the model loads and the trace runs
+        return _run(args, plotter)
+
+
+def _argument_error(args) -> str:
+    """What is wrong with the options that need no model (a message), or ``""``."""
+    if args.chord_length is not None and not args.chord_length > 0:
+        return f"--chord-length: must be a positive number, got {args.chord_length}"
+    if args.resolution is not None and not 1e-5 <= args.resolution <= 0.1:
+        return f"--resolution: must be in [1e-5, 0.1], got {args.resolution}"
+    try:
+        class_arguments(args)
+        check_time_limit(args.time_limit)
+    except ValueError as exc:
+        return str(exc)
+    if args.time_limit is not None and args.method == "grid":
+        return "--time-limit: for the chord and ray methods (the grid is not stopped part way)"
+    if args.gradient is not None and args.method == "grid":
+        return ("--gradient: needs a traced result (--method chord or ray); the grid's boundary points have no "
+                "exact active constraints")
+    return ""
+
+
+def _run(args, plotter) -> int:
+    """Load the model, trace, write; the exit status."""
     from .model import load_model
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)
-    if args.chord_length is not None and not args.chord_length > 0:
-        return cli_error(f"--chord-length: must be a positive number, got {args.chord_length}")
-    if args.resolution is not None and not 1e-5 <= args.resolution <= 0.1:
-        return cli_error(f"--resolution: must be in [1e-5, 0.1], got {args.resolution}")
-    try:
-        workspace, phi, phi_range = class_arguments(args)
-        check_time_limit(args.time_limit)
-        if args.time_limit is not None and args.method == "grid":
-            raise ValueError("--time-limit: for the chord and ray methods (the grid is not stopped part way)")
-    except ValueError as exc:
-        return cli_error(exc)
+    workspace, phi, phi_range = class_arguments(args)
     design = None
     try:
         exports = [check_export_path(p) for p in args.export]
         if args.gradient is not None:
             from .design import Design
-            if args.method == "grid":
-                return cli_error("--gradient: needs a traced result (--method chord or ray); the grid's boundary "
-                                 "points have no exact active constraints")
             design = Design.from_file(model_path, [k for k in args.gradient.split(",")])
             model = design.model
         else:
@@ -99,8 +115,7 @@ def _main(argv=None) -> int:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
         return cli_error(f"--grid: must be at least 3, got {args.grid}")
-    from .plot_process import PlotProcess
-    with Interrupt(quiet=args.quiet) as stop, PlotProcess() as plotter:      # matplotlib loads meanwhile
+    with Interrupt(quiet=args.quiet) as stop:
         try:
             if args.method == "grid":
                 from .grid import grid_workspace
