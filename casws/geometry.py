@@ -155,20 +155,60 @@ def segment_distances(pts, a, b) -> np.ndarray:
     return np.sqrt(((pts[:, None, :] - proj) ** 2).sum(axis=2))
 
 
-def dist_to_polyline(pts, poly, closed=True, block=512) -> np.ndarray:
+def dist_to_polyline(pts, poly, closed=True, block=512, cap=None) -> np.ndarray:
     """Distance of each point of ``pts`` (n, 2) to the polyline ``poly`` (closed or open).
 
-    Evaluated in blocks of ``block`` points so that the memory stays small.
+    Evaluated in blocks of ``block`` points so that the memory stays small.  With ``cap``, a
+    distance above ``cap`` is returned as inf (the others exactly), and only the segments whose
+    box widened by ``cap`` holds a point are measured: for the tests "within cap" of the tracer,
+    far fewer pairs than every point with every segment.
     """
     pts = np.asarray(pts, float).reshape(-1, 2)
     poly = np.asarray(poly, float).reshape(-1, 2)
     if len(poly) == 0:
         return np.full(len(pts), np.inf)
     if len(poly) == 1:
-        return np.hypot(*(pts - poly[0]).T)
+        d = np.hypot(*(pts - poly[0]).T)
+        return d if cap is None else np.where(d <= cap, d, np.inf)
     a = poly if closed else poly[:-1]
     b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    if cap is not None:
+        out = _capped_distances(pts, a, b, float(cap))
+        if out is not None:
+            return out
     out = np.empty(len(pts))
     for k in range(0, len(pts), block):
         out[k:k + block] = segment_distances(pts[k:k + block], a, b).min(axis=1)
+    return out if cap is None else np.where(out <= cap, out, np.inf)
+
+
+def _capped_distances(pts, a, b, r, most=4_000_000):
+    """:func:`dist_to_polyline` with a cap r, by a sweep in x: the point-segment pairs whose x
+    ranges, the segment's widened by r, overlap, then their y ranges; None when there would be
+    more than ``most`` pairs (the caller measures every pair)."""
+    lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
+    order = np.argsort(lo[:, 0], kind="stable")
+    los = lo[order, 0]
+    span = float(np.max(hi[:, 0] - lo[:, 0]))
+    # a segment whose widened x range holds px starts in [px - span, px]
+    start = np.searchsorted(los, pts[:, 0] - span, side="left")
+    cnt = np.searchsorted(los, pts[:, 0], side="right") - start
+    total = int(cnt.sum())
+    if total > most:
+        return None
+    out = np.full(len(pts), np.inf)
+    if total == 0:
+        return out
+    pi = np.repeat(np.arange(len(pts)), cnt)
+    sj = order[np.repeat(start, cnt) + np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
+    p = pts[pi]
+    keep = (p[:, 0] <= hi[sj, 0]) & (p[:, 1] >= lo[sj, 1]) & (p[:, 1] <= hi[sj, 1])
+    pi, sj, p = pi[keep], sj[keep], p[keep]
+    ab = b[sj] - a[sj]
+    ap = p - a[sj]
+    # as segment_distances, pair by pair
+    t = np.clip((ap * ab).sum(axis=1) / np.maximum((ab ** 2).sum(axis=1), 1e-300), 0.0, 1.0)
+    d = np.sqrt(((p - (a[sj] + t[:, None] * ab)) ** 2).sum(axis=1))
+    np.minimum.at(out, pi, d)
+    out[out > r] = np.inf
     return out

@@ -108,3 +108,26 @@ def test_perimeter():
     sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     assert perimeter(sq) == 4.0 and perimeter(sq, closed=False) == 3.0
     assert perimeter(sq[:1]) == 0.0
+
+
+def test_capped_distance_is_the_distance_within_the_cap():
+    """dist_to_polyline with a cap: the exact distance where it is at most the cap, inf beyond,
+    on random polylines (one with a segment much longer than the others, which widens the
+    sweep), open and closed; against the distance to every segment."""
+    rng = np.random.default_rng(7)
+    for k in range(60):
+        m = int(rng.integers(2, 200))
+        th = np.sort(rng.uniform(0.0, 2.0 * math.pi, m))
+        rad = 1.0 + 0.3 * rng.standard_normal(m)
+        poly = np.c_[rad * np.cos(th), rad * np.sin(th)]
+        if k % 5 == 0:
+            poly[int(rng.integers(0, m))] += 5.0
+        pts = rng.uniform(-1.6, 1.6, (int(rng.integers(1, 300)), 2))
+        for closed in (True, False):
+            cap = float(rng.uniform(1e-3, 0.5))
+            full = dist_to_polyline(pts, poly, closed)
+            capped = dist_to_polyline(pts, poly, closed, cap=cap)
+            assert np.array_equal(capped, np.where(full <= cap, full, np.inf))
+    # a point on the polyline, one at the cap, one just beyond it
+    d = dist_to_polyline([[1.0, 0.0], [1.0, -0.5], [1.0, -0.5 - 1e-9]], SQUARE, cap=0.5)
+    assert d[0] == 0.0 and d[1] == 0.5 and np.isinf(d[2])

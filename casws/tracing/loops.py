@@ -42,7 +42,7 @@ class Crossings:
         mid = self.mid if sel is None else self.mid[sel]
         if len(xy) < 2 or len(mid) == 0:
             return np.zeros(len(mid), bool)
-        return dist_to_polyline(mid, xy, closed=closed) <= 1.5 * self.h
+        return dist_to_polyline(mid, xy, closed=closed, cap=1.5 * self.h) <= 1.5 * self.h
 
     def unexplained(self, loops):
         """Mask of the crossings that no traced loop explains: near none (within 1.5 h), and
@@ -204,7 +204,7 @@ def _duplicate(loop, loops, h):
     """Most of the loop's points lie on a loop already traced."""
     xy = loop.xy
     for lp in loops:
-        if np.mean(dist_to_polyline(xy, lp.xy, closed=lp.closed) <= 1.5 * h) > 0.8:
+        if np.mean(dist_to_polyline(xy, lp.xy, closed=lp.closed, cap=1.5 * h) <= 1.5 * h) > 0.8:
             return True
     return False
 

@@ -190,7 +190,7 @@ def open_voids(ctx, loops):
     for i in voids:
         within = cand[inside(loops[i].xy, c[cand])] if len(cand) else cand
         if len(within):
-            d = np.min([dist_to_polyline(c[within], lp.xy, closed=lp.closed) for lp in drawn], axis=0)
+            d = np.min([dist_to_polyline(c[within], lp.xy, closed=lp.closed, cap=2.0 * cls.h) for lp in drawn], axis=0)
             within = within[d > 2.0 * cls.h]
         if len(within) == 0:
             continue

@@ -129,7 +129,7 @@ def _enter(ctx, follower, loops, void, i, j):
         # the void's points the loop leaves out, and, worse than leaving them all, a loop that
         # crosses itself (a walk that jumped the slit's mouth on the way out and went round again)
         cxy = np.array([pt.u for pt in cand])
-        far = int((dist_to_polyline(vxy, cxy, closed=True) > 2.0 * h).sum())
+        far = int((dist_to_polyline(vxy, cxy, closed=True, cap=2.0 * h) > 2.0 * h).sum())
         return far + (len(vxy) + 1) * len(crossings([replace(o, points=cand)]))
 
     length = perimeter(vxy)

@@ -10,8 +10,6 @@ the workspace, a valid reference vector s1 for the chord method (step (ii) of
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .placement import bisect_point, place
@@ -52,31 +50,45 @@ def seed_point(ctx, inside, outside):
 
 
 def crossing_groups(mid, h):
-    """Connected groups of crossing midpoints (points within 1.5 h of each other): about one
-    group per boundary loop, loops closer than the resolution together.  Returns a label
-    per point."""
+    """Connected groups of crossing midpoints (points within 1.5 h of each other, in the same
+    or a neighbouring cell of side h): about one group per boundary loop, loops closer than the
+    resolution together.  Returns a label per point, the groups numbered in the order of their
+    first point."""
     n = len(mid)
-    lab = np.full(n, -1)
     if n == 0:
-        return lab
+        return np.full(0, -1)
     key = np.floor(mid / h).astype(np.int64)
-    cells = {}
-    for i, (a, b) in enumerate(map(tuple, key)):
-        cells.setdefault((a, b), []).append(i)
-    g = 0
-    for i in range(n):
-        if lab[i] >= 0:
-            continue
-        lab[i] = g
-        stack = [i]
-        while stack:
-            j = stack.pop()
-            a, b = key[j]
-            for da in (-1, 0, 1):
-                for db in (-1, 0, 1):
-                    for k in cells.get((a + da, b + db), ()):
-                        if lab[k] < 0 and math.hypot(*(mid[k] - mid[j])) <= 1.5 * h:
-                            lab[k] = g
-                            stack.append(k)
-        g += 1
-    return lab
+    key -= key.min(axis=0) - 1                     # >= 1, so that the neighbours' keys are >= 0
+    width = int(key[:, 1].max()) + 2
+    flat = key[:, 0] * width + key[:, 1]
+    order = np.argsort(flat, kind="stable")
+    sflat = flat[order]
+    first, second = [], []
+    for da in (-1, 0, 1):
+        for db in (-1, 0, 1):
+            nb = flat + da * width + db
+            lo, hi = np.searchsorted(sflat, nb, side="left"), np.searchsorted(sflat, nb, side="right")
+            cnt = hi - lo
+            i = np.repeat(np.arange(n), cnt)
+            first.append(i)
+            second.append(order[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)])
+    i, j = np.concatenate(first), np.concatenate(second)
+    d = mid[j] - mid[i]
+    near = np.hypot(d[:, 0], d[:, 1]) <= 1.5 * h
+    i, j = i[near], j[near]
+    # connected components: hook every root onto the smaller root of its neighbours, then jump
+    root = np.arange(n)
+    while True:
+        ri, rj = root[i], root[j]
+        if np.array_equal(ri, rj):
+            break
+        np.minimum.at(root, ri, rj)
+        np.minimum.at(root, rj, ri)
+        while True:
+            nxt = root[root]
+            if np.array_equal(nxt, root):
+                break
+            root = nxt
+    # each group's root is its first point: number the groups in that order
+    _, lab = np.unique(root, return_inverse=True)
+    return lab.reshape(-1)

@@ -184,7 +184,7 @@ def _tips(loop, h) -> list:
 
 def _beyond(new, old, tol) -> bool:
     """Whether a point of the loop ``new`` lies farther than ``tol`` from the loop ``old``."""
-    return bool(np.max(dist_to_polyline(new.xy, old.xy, closed=True)) > tol)
+    return bool(np.max(dist_to_polyline(new.xy, old.xy, closed=True, cap=tol)) > tol)
 
 
 def _runs(cr, idx, h, tried):
@@ -340,7 +340,7 @@ def _covered(loop, new, h) -> bool:
     xy = loop.xy
     if abs(shoelace(xy)) >= (GUARANTEE_CELLS * h) ** 2:
         return False
-    d = np.min([dist_to_polyline(xy, o.xy, closed=True) for o in new], axis=0)
+    d = np.min([dist_to_polyline(xy, o.xy, closed=True, cap=2.0 * h) for o in new], axis=0)
     return bool(np.all(d <= 2.0 * h))
 
 
