@@ -152,6 +152,6 @@ def test_the_subset_search_of_the_polish_is_bounded(monkeypatch):
     calls.clear()
     monkeypatch.setattr(P, "_newton_on", valid_late)
     k.F = lambda x, p: 1.0
-    ctx.pd = None
+    ctx.p = None
     best, tried = P._subset_search(ctx, np.ones(mg, int), set())
     assert tried == P.MAX_SUBSETS and best is not None and np.allclose(best[1], 0.5)

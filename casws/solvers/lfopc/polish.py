@@ -17,11 +17,12 @@ This brings the violation to ~1e-12 and the point to the one IPOPT finds.
 from __future__ import annotations
 
 import itertools
+import weakref
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
+from ...fastcall import FastCall
 from .kernel import AL_ITER
 
 #: Active sets the subset search of :func:`polish` tries at most.  The subsets of m constraints
@@ -115,13 +116,25 @@ def verify(k, x_lf, x, G, gf, J, act_lo, act_hi, feas_tol, radius=1e-2, stationa
     return True, rec
 
 
+_FAST: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _fast(k):
+    """The kernel's ``kkt`` and ``kkt_gn`` called on numpy arrays through their buffers
+    (:class:`~casws.fastcall.FastCall`): the polish calls them a few times per sub-problem, and
+    a call with DM arguments costs more than the evaluation."""
+    if k not in _FAST:
+        _FAST[k] = (FastCall(k.kkt), FastCall(k.kkt_gn))
+    return _FAST[k]
+
+
 @dataclass
 class _Polish:
     """What one Python polish works with; ``nev`` counts its evaluations."""
 
     k: object              # the Kernel
     x_lf: np.ndarray       # the LFOPC point
-    pd: ca.DM              # the problem parameters
+    p: np.ndarray          # the problem parameters
     lam_pen: np.ndarray    # penalty multipliers at x_lf
     radius: float          # farthest a polished point may be from x_lf
     polish_iter: int
@@ -133,8 +146,8 @@ class _Polish:
         """``(grad f, G, jac G, Hessian of the Lagrangian or None)`` at x."""
         k = self.k
         n, mg = k.L.n, k.L.mg
-        out = (k.kkt_gn(ca.DM(x), self.pd) if lam is None else k.kkt(ca.DM(x), self.pd, ca.DM(lam))).full()
-        out = out.reshape(-1)
+        kkt, kkt_gn = _fast(k)
+        out = kkt_gn(x, self.p)[0] if lam is None else kkt(x, self.p, lam)[0]
         self.nev += 1
         gf, G = out[:n], out[n:n + mg]
         J = out[n + mg:n + mg + mg * n].reshape(n, mg).T
@@ -158,7 +171,7 @@ def polish(k, x_lf, p, act_lo, act_hi, mu, polish_iter, feas_tol, beta=None):
     ok, info, n_evaluations)``.
     """
     lo, hi, is_eq = k.lo, k.hi, k.is_eq
-    ctx = _Polish(k, x_lf, ca.DM(p), np.zeros(0), 0.0, polish_iter, feas_tol)
+    ctx = _Polish(k, x_lf, np.asarray(p, float).reshape(-1), np.zeros(0), 0.0, polish_iter, feas_tol)
     gf0, G0, J0, _ = ctx.kkt(x_lf)
     ctx.first = (gf0, G0, J0)
     # Penalty multipliers (B.6): d/dG of mu * violation^2 = 2 mu violation,
@@ -232,7 +245,7 @@ def _subset_search(ctx: _Polish, met, seen):
             tried += 1
             x, rec, chk = _newton_on(ctx, s)
             if chk is not None and chk[0]:
-                fx = float(k.F(x, ctx.pd))
+                fx = float(k.F(x, ctx.p))
                 ctx.nev += 1
                 if best is None or fx < best[0] - 1e-12:
                     best = (fx, x, rec)
