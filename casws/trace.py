@@ -12,14 +12,13 @@ import sys
 from pathlib import Path
 
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
-from .export import check_export_path, export
 from .interrupt import Interrupt
-from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standard.yaml"
 
 
 def _parser():
+    from .workspaces import add_class_arguments
     ap = ArgumentParser(prog="python -m casws.trace",
                                  description="Trace the complete workspace (maximal, constant, inclusive, total or "
                                              "dextrous) of a planar parallel manipulator.")
@@ -61,24 +60,27 @@ def check_time_limit(seconds) -> None:
 
 
 def main(argv=None) -> int:
-    with one_line_warnings():
-        return _main(argv)
-
-
-def _main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 complete, 1 incomplete, 2 bad input)."""
+    from .plot_process import PlotProcess
+    # the plotting process first, before numpy and the tracer are imported here: it loads
+    # matplotlib meanwhile (a run with bad options ends it at once)
+    with one_line_warnings(), PlotProcess() as plotter:
+        return _main(argv, plotter)
+
+
+def _main(argv, plotter) -> int:
+    from .workspaces import CLASS_OPTIONS
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(protect_negative_values(argv, CLASS_OPTIONS))
     error = _argument_error(args)
     if error:
         return cli_error(error)
-    from .plot_process import PlotProcess
-    with PlotProcess() as plotter:          # matplotlib loads while the model loads and the trace runs
-        return _run(args, plotter)
+    return _run(args, plotter)
 
 
 def _argument_error(args) -> str:
     """What is wrong with the options that need no model (a message), or ``""``."""
+    from .workspaces import class_arguments
     if args.chord_length is not None and not args.chord_length > 0:
         return f"--chord-length: must be a positive number, got {args.chord_length}"
     if args.resolution is not None and not 1e-5 <= args.resolution <= 0.1:
@@ -98,7 +100,9 @@ def _argument_error(args) -> str:
 
 def _run(args, plotter) -> int:
     """Load the model, trace, write; the exit status."""
+    from .export import check_export_path
     from .model import load_model
+    from .workspaces import class_arguments
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)
     workspace, phi, phi_range = class_arguments(args)
@@ -139,6 +143,7 @@ def _write(args, ws, design, exports, plotter=None) -> int:
     """Write the result (complete: --out, --plot, the exports; else the partial result); the status.
     ``plotter``: a :class:`~casws.plot_process.PlotProcess` that draws the figure (else, or when it
     fails, it is drawn here)."""
+    from .export import export
     if design is not None and ws.complete:
         from .gradient import GradientError
         try:
