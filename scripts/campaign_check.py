@@ -9,8 +9,8 @@ The checks, each with its tolerance:
     ``|area / grid area - 1| <= 0.5%`` (both empty: passes; one empty: fails).
 ``points``
     Every traced point lies within ``1e-6 D`` of a member and of a non-member: the exact
-    membership (:func:`casws.grid.class_membership`) at the point and at 16 offsets of ``1e-6 D``
-    around it has both.  A point closer than ``0.98e-6 D`` to a smooth boundary always passes.
+    membership (:func:`casws.grid.class_membership`, its slack at most 1e-8 D: :func:`membership_tol`)
+    at the point and at 16 offsets of ``1e-6 D`` around it has both.  A point closer than ``0.98e-6 D`` to a smooth boundary always passes.
 ``hausdorff``
     Both directed Hausdorff distances between the traced boundary (polygons densified to
     ``0.002 D``) and the grid's boundary are at most ``1% D``; from the traced boundary, the
@@ -66,6 +66,7 @@ import math
 import numpy as np
 
 from casws.grid import class_membership, grid_workspace
+from casws.membership import TOL, length_scale
 from casws.report import _densify, directed_hausdorff
 from casws.result import Workspace
 
@@ -89,11 +90,23 @@ def reference(model, workspace="maximal", phi=None, phi_range=None, n=400):
     return grid_workspace(model, n=n, bbox="tight", workspace=workspace, phi=phi, phi_range=phi_range)
 
 
-def member_function(model, workspace="maximal", phi=None, phi_range=None):
-    """Exact membership ``f(X, Y) -> bool array`` of the class."""
+def member_function(model, workspace="maximal", phi=None, phi_range=None, tol=None):
+    """Exact membership ``f(X, Y) -> bool array`` of the class (slack ``tol``, default casws's
+    :data:`~casws.membership.TOL`)."""
+    tol = TOL if tol is None else tol
+
     def member(X, Y):
-        return class_membership(model, X, Y, workspace, phi, phi_range)
+        return class_membership(model, X, Y, workspace, phi, phi_range, tol=tol)
     return member
+
+
+def membership_tol(model, D) -> float:
+    """The slack of the checks' exact membership: casws's TOL (relative to the design's length
+    scale), or less where that would not be small beside the points' radius ``POINT_TOL * D``:
+    at most a hundredth of it.  A workspace far smaller than its design's coordinates (a
+    constant class 1e-3 of the length scale across) would otherwise have the membership's own
+    widening, not the trace, decide whether a point has a non-member within the radius."""
+    return min(TOL, 0.01 * POINT_TOL * D / length_scale(model)) if D > 0 else TOL
 
 
 def diameter(xy) -> float:
@@ -500,10 +513,10 @@ def compare(model, ws: Workspace, grid, workspace="maximal", phi=None, phi_range
     dict
         The numbers of each check and ``failed``, the list of failed checks (``"<check>: <what>"``).
     """
-    member = member_function(model, workspace, phi, phi_range)
     gpts = np.vstack([lp["points"] for lp in grid.loops]) if grid.loops else np.zeros((0, 2))
     tpts = np.vstack([lp.xy for lp in ws.loops]) if ws.loops else np.zeros((0, 2))
     D = diameter(gpts) or diameter(tpts)
+    member = member_function(model, workspace, phi, phi_range, membership_tol(model, D))
     rel, f_area = check_area(ws.area, grid.area)
     pts = check_points(member, tpts, D) if D > 0 else check_points(member, np.zeros((0, 2)), 1.0)
     flat = [p for lp in ws.loops for p in lp.points]

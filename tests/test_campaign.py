@@ -305,3 +305,27 @@ def test_design_against_grid(name, design_runs):
     validate_json_files(folder)            # what the trace wrote follows its schema
     what = row["missing"] if row["verdict"] == "incomplete" else (row["failed"] or [row["note"]])
     assert row["verdict"] == "correct", f"{row['verdict']} after {row['seconds']:.1f} s: {what}"
+
+
+def test_points_check_of_a_workspace_far_smaller_than_its_design():
+    """A two-leg design whose workspace (the intersection of two thin annuli, closed form) is
+    2e-4 across beside coordinates of 1: points exactly on the circle |P| = l1.min pass the
+    points check (the checks' membership slack is at most 1e-8 D, not casws's TOL of 1e-9 of
+    the length scale, which would put the nearest non-member beyond the radius 1e-6 D), and a
+    point 1e-5 D inward still fails."""
+    model = model_from_dict({
+        "name": "tiny-two-leg", "base": {"A": [0.0, 0.0], "B": [1.0, 0.0]}, "platform": {"P": [0.0, 0.0]},
+        "legs": [{"name": "l1", "base": "A", "platform": "P", "min": 1.0, "max": 1.0001},
+                 {"name": "l2", "base": "B", "platform": "P", "min": 1.0, "max": 1.0001}]})
+    D = 2e-4
+    assert cc.membership_tol(model, D) == pytest.approx(0.01 * cc.POINT_TOL * D)
+    # on |P| = 1 between the two circles of leg 2: |P - B| in (1, 1.0001)
+    th = np.linspace(math.pi / 3 + 1e-5, math.pi / 3 + 1e-4, 7)
+    pts = np.column_stack([np.cos(th), np.sin(th)])
+    assert np.all((np.hypot(pts[:, 0] - 1.0, pts[:, 1]) > 1.0) & (np.hypot(pts[:, 0] - 1.0, pts[:, 1]) < 1.0001))
+    tight = cc.member_function(model, tol=cc.membership_tol(model, D))
+    assert cc.check_points(tight, pts, D)["bad"] == 0
+    loose = cc.member_function(model)                      # casws's TOL: the widening decides
+    assert cc.check_points(loose, pts, D)["inside"] == len(pts)
+    inward = pts * (1.0 + 1e-5 * D)
+    assert cc.check_points(tight, inward, D)["inside"] == len(pts)

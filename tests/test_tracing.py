@@ -281,3 +281,45 @@ def test_two_leg_L2_lobes_touch_at_one_point(traced, grid_reference):
     for p in lobes:
         assert shoelace(p) == pytest.approx(exact / 2, rel=5e-3)
     assert {int(np.sign(p[:, 1].mean())) for p in lobes} == {-1, 1}
+
+
+def test_normal_scan_finds_a_part_narrower_than_its_spacing():
+    """refine._normal_brackets: the part of the workspace a segment's normal crosses is a strip
+    0.1 wide at 0.25 < t < 0.35 of a line scanned over [-2, 2], narrower than the first scan's
+    spacing (0.25 for 17 samples): the finer scans find it, and the bisection puts the nearest
+    change at t = 0.25 to 1e-6 (the strip's near side: the segment's deviation)."""
+    from types import SimpleNamespace
+
+    from casws.tracing.refine import _normal_brackets
+
+    def member(x, y):
+        y = np.asarray(y, float)
+        return (y > 0.25) & (y < 0.35)
+
+    mem = SimpleNamespace(member=member)
+    mid = np.array([[0.0, 0.0], [5.0, 0.0]])
+    nrm = np.array([[0.0, 1.0], [0.0, 1.0]])
+    coarse = _normal_brackets(mem, mid, nrm, np.array([2.0, 2.0]), finer=())
+    assert not coarse.ok.any()
+    br = _normal_brackets(mem, mid, nrm, np.array([2.0, 2.0]))
+    assert br.ok.all()
+    assert br.deviation == pytest.approx([0.25, 0.25], abs=1e-6)
+    assert np.all(br.direction[:, 1] == -1.0)          # from the member end out: towards t = 0.25
+
+
+def test_snap_puts_a_point_on_the_exact_boundary():
+    """placement.snap on the unit disc: from 1e-7 outside and from 1e-2 inside, along the normal,
+    onto the circle to 1e-12; None when the segment of ``reach`` has no change."""
+    from types import SimpleNamespace
+
+    from casws.tracing.placement import snap
+
+    def member(x, y):
+        return np.hypot(np.asarray(x, float), np.asarray(y, float)) <= 1.0
+
+    ctx = SimpleNamespace(membership=SimpleNamespace(member=member))
+    s = np.array([math.cos(0.3), math.sin(0.3)])
+    for r0, reach in ((1.0 + 1e-7, 1e-5), (0.99, 0.02)):
+        u = snap(ctx, r0 * s, s, reach)
+        assert abs(np.hypot(*u) - 1.0) < 1e-12 and member(u[0:1], u[1:2])[0]
+    assert snap(ctx, 0.5 * s, s, 0.1) is None

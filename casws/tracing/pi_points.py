@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from ..problems import crossing_family, pi_point_problem
-from .placement import on_boundary
+from .placement import on_boundary, snap
 from ..geometry import unit
 from .state import TracePoint
 
@@ -75,8 +75,10 @@ def pi_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
 def crossing_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
     """At a fixed orientation per point (total, inclusive, dextrous), the corner between
     neighbours at different orientations: where a's curve at a's orientation crosses b's at
-    b's (the P-I point of 4.2.6 with both orientations given), as a :class:`TracePoint`, or
-    None.  Tried for every pair of one constraint of a and one of b."""
+    b's (the P-I point of 4.2.6 with both orientations given), moved onto the exact boundary
+    (:func:`.placement.snap`: the limiting orientation of a curve varies along it, so the
+    crossing at the neighbours' orientations is only near the corner), as a
+    :class:`TracePoint`, or None.  Tried for every pair of one constraint of a and one of b."""
     if not (ctx.has_w and ctx.spec.fixed) or a.w is None or b.w is None or not (a.active and b.active):
         return None
     if abs(math.remainder(a.w - b.w, 2 * math.pi)) < 1e-9:
@@ -94,8 +96,8 @@ def crossing_between(ctx, a: TracePoint, b: TracePoint, prev, nxt):
                                  "pi_point")
             if not r.success or r.f > 1e-14:
                 continue
-            u = np.asarray(r.x, float)[:2] * ctx.L
-            if not between(ctx, u, a.u, b.u, prev, nxt) or not on_boundary(ctx, u):
+            u = snap(ctx, np.asarray(r.x, float)[:2] * ctx.L, unit(a.s1 + b.s1), 50.0 * ctx.eps)
+            if u is None or not between(ctx, u, a.u, b.u, prev, nxt) or not on_boundary(ctx, u):
                 continue
             d = float(np.hypot(*(u - a.u)) + np.hypot(*(u - b.u)))
             if best is None or d < best[0]:

@@ -6,7 +6,7 @@ import numpy as np
 
 from .state import TracePoint
 
-__all__ = ["place", "place_on_ray", "bisect_point", "on_boundary"]
+__all__ = ["place", "place_on_ray", "bisect_point", "on_boundary", "snap"]
 
 
 def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev=None):
@@ -109,3 +109,28 @@ def on_boundary(ctx, u, radius=None, member=True) -> bool:
         return False
     ring = u[None, :] + r * _RING
     return not bool(mem.member(ring[:, 0], ring[:, 1]).all())
+
+
+def snap(ctx, u, s, reach, rounds=40):
+    """``u`` moved along the unit vector ``s`` (outward) onto the exact boundary: bisection on
+    the membership between u and u + reach s (u a member) or u - reach s and u (u not one), to
+    2^-rounds of reach; None when that segment holds no change of the membership.
+
+    For a corner that equations put in place only to about the solver's accuracy on an
+    envelope (a crossing of two curves at their neighbours' orientations): its distance to
+    the boundary can be far larger than its margins say where the curves cross at a small
+    angle."""
+    mem = ctx.membership
+    ends = np.array([u - reach * s, u, u + reach * s])
+    m = mem.member(ends[:, 0], ends[:, 1])
+    t_in, t_out = (0.0, reach) if m[1] else (-reach, 0.0)
+    if (m[1] and m[2]) or (not m[1] and not m[0]):
+        return None
+    for _ in range(rounds):
+        tm = 0.5 * (t_in + t_out)
+        p = u + tm * s
+        if mem.member(p[0:1], p[1:2])[0]:
+            t_in = tm
+        else:
+            t_out = tm
+    return u + t_in * s

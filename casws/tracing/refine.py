@@ -208,22 +208,20 @@ class NormalBrackets:
     ok: np.ndarray
 
 
-def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24) -> NormalBrackets:
+def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24, finer=(129, 1025)) -> NormalBrackets:
     """The :class:`NormalBrackets` of segments with middles ``mid`` and unit normals ``nrm``
     within ``reach`` of the middle: the sign change of the membership nearest the middle
-    among ``samples`` samples, bisected ``bisections`` times (all segments at once)."""
-    n = len(mid)
-    t = np.linspace(-1.0, 1.0, samples)
-    P = mid[:, None, :] + (t[None, :, None] * reach[:, None, None]) * nrm[:, None, :]
-    m = mem.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(n, samples)
-    change = m[:, 1:] != m[:, :-1]
-    c = samples // 2                                    # the middle sample (t = 0)
-    cost = np.where(change, np.abs(np.arange(samples - 1) + 0.5 - c)[None, :], np.inf)
-    j = np.argmin(cost, axis=1)
-    rows = np.arange(n)
-    ok = np.isfinite(cost[rows, j])
-    lo, hi = t[j], t[j + 1]
-    mlo = m[rows, j]
+    among ``samples`` samples, bisected ``bisections`` times (all segments at once).  A normal
+    with no change is scanned again with the ``finer`` numbers of samples: near a tip the part
+    its line crosses can be narrower than the spacing of the first scan (a long chord that cuts
+    off the tip of a lens, whose deviation would otherwise never be seen)."""
+    ok, lo, hi, mlo = _nearest_change(mem, mid, nrm, reach, samples)
+    for k in finer:
+        again = np.flatnonzero(~ok)
+        if len(again) == 0:
+            break
+        ok2, lo2, hi2, m2 = _nearest_change(mem, mid[again], nrm[again], reach[again], k)
+        ok[again], lo[again], hi[again], mlo[again] = ok2, lo2, hi2, m2
     t_member = np.where(mlo, lo, hi)                    # the member sample: the ray's origin
     for _ in range(bisections):
         tm = 0.5 * (lo + hi)
@@ -236,6 +234,21 @@ def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24) -> NormalB
     dev = np.abs(0.5 * (lo + hi)) * reach
     return NormalBrackets(origin=origin, direction=sign[:, None] * nrm, t_in=np.abs(t_a - t_member) * reach,
                           t_out=np.abs(t_b - t_member) * reach, deviation=dev, ok=ok)
+
+
+def _nearest_change(mem, mid, nrm, reach, samples):
+    """Per normal, whether the membership changes among ``samples`` samples over
+    ``[-reach, reach]``, and the change nearest the middle: ``(ok, t_lo, t_hi, member at t_lo)``."""
+    n = len(mid)
+    t = np.linspace(-1.0, 1.0, samples)
+    P = mid[:, None, :] + (t[None, :, None] * reach[:, None, None]) * nrm[:, None, :]
+    m = mem.member(P[..., 0].ravel(), P[..., 1].ravel()).reshape(n, samples)
+    change = m[:, 1:] != m[:, :-1]
+    c = samples // 2                                    # the middle sample (t = 0)
+    cost = np.where(change, np.abs(np.arange(samples - 1) + 0.5 - c)[None, :], np.inf)
+    j = np.argmin(cost, axis=1)
+    rows = np.arange(n)
+    return np.isfinite(cost[rows, j]), t[j], t[j + 1], m[rows, j]
 
 
 def collapse_spikes(loop, tol) -> list:
