@@ -6,7 +6,7 @@ import numpy as np
 
 from .state import TracePoint
 
-__all__ = ["place", "place_on_ray", "bisect_point", "on_boundary", "snap"]
+__all__ = ["place", "place_on_ray", "bisect_point", "bisect_ray", "on_boundary", "snap"]
 
 
 def place(ctx, problem, kind, u_in, u_out, values, s1_new_fn, bracket_ok, w_prev=None):
@@ -126,11 +126,17 @@ def snap(ctx, u, s, reach, rounds=40):
     t_in, t_out = (0.0, reach) if m[1] else (-reach, 0.0)
     if (m[1] and m[2]) or (not m[1] and not m[0]):
         return None
+    return u + bisect_ray(mem, u, s, t_in, t_out, rounds)[0] * s
+
+
+def bisect_ray(mem, u0, s, t_in, t_out, rounds):
+    """``(t_in, t_out)`` after ``rounds`` bisections of the membership's change on the ray
+    u0 + t s between t_in (a member) and t_out (not one)."""
     for _ in range(rounds):
         tm = 0.5 * (t_in + t_out)
-        p = u + tm * s
+        p = u0 + tm * s
         if mem.member(p[0:1], p[1:2])[0]:
             t_in = tm
         else:
             t_out = tm
-    return u + t_in * s
+    return t_in, t_out

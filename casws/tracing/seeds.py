@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .placement import bisect_point, place
+from .placement import bisect_point, bisect_ray, place
 from ..geometry import unit
 
 __all__ = ["seed_point", "crossing_groups"]
@@ -23,14 +23,7 @@ def seed_point(ctx, inside, outside):
     s = unit(outside - inside)
     d = float(np.hypot(*(outside - inside)))
     mem = ctx.membership
-    t_in, t_out = 0.0, d
-    for _ in range(12):                   # to the resolution / 2^12 before problem (i)
-        tm = 0.5 * (t_in + t_out)
-        p = inside + tm * s
-        if mem.member(p[0:1], p[1:2])[0]:
-            t_in = tm
-        else:
-            t_out = tm
+    t_in, t_out = bisect_ray(mem, inside, s, 0.0, d, 12)     # to the resolution / 2^12 before problem (i)
 
     def path(t):
         return inside[None, :] + np.asarray(t, float)[:, None] * s[None, :]
