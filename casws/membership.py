@@ -50,9 +50,9 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["TOL", "Membership", "class_window", "default_bbox", "length_scale"]
+__all__ = ["TOL", "Membership", "class_window", "default_bbox", "length_scale", "tolerance_scale"]
 
-#: Tolerance on the margins at candidate phi: lengths relative to :func:`length_scale`,
+#: Tolerance on the margins at candidate phi: lengths relative to :func:`tolerance_scale`,
 #: angles in radians.  Only roots sit on a margin's zero; midpoints are strictly inside.
 TOL = 1e-9
 
@@ -61,9 +61,21 @@ _CHUNK = 4096          # points per vectorized block (memory ~ chunk x candidate
 
 
 def length_scale(model) -> float:
-    """The scale of :data:`TOL` for lengths: max of 1 and the largest joint coordinate."""
+    """The scale of lengths in the margins of :meth:`Membership.min_margin`: max of 1 and the
+    largest joint coordinate."""
     pts = list(model.base.values()) + list(model.platform.values())
     return max(1.0, max(abs(c) for pt in pts for c in pt))
+
+
+def tolerance_scale(model) -> float:
+    """The scale of :data:`TOL` for lengths: the largest joint coordinate, at least 1 or, for a
+    design whose legs are all shorter than 1, at least its longest leg.  A design of
+    millimetres given in metres so gets a slack of 1e-9 of its size, not 1e-9 m (a millionth
+    of a workspace 1e-3 across, which points placed by bisection on the membership would then
+    be off by); any other design the slack of :func:`length_scale`."""
+    pts = list(model.base.values()) + list(model.platform.values())
+    floor = min(1.0, max(float(leg.max) for leg in model.legs))
+    return max(floor, max(abs(c) for pt in pts for c in pt))
 
 
 def default_bbox(model, margin=0.02):
@@ -164,6 +176,7 @@ class Membership:
         self.quantifier, self.window = class_window(model, workspace, phi, phi_range)
         self.tol = float(tol)
         self.scale = length_scale(model)
+        self.tol_scale = tolerance_scale(model)
         legs = model.legs
         self.bxy = np.array([leg.base_xy for leg in legs], float)
         self.pxy = np.array([leg.platform_xy for leg in legs], float)
@@ -187,7 +200,7 @@ class Membership:
         if key in self._cache:
             return self._cache[key]
         r = abs(key)
-        tl = self.tol * self.scale
+        tl = self.tol * self.tol_scale
         if key >= 0:
             lo = self.lmin - r - tl
             hi = self.lmax + r + tl

@@ -66,7 +66,7 @@ import math
 import numpy as np
 
 from casws.grid import class_membership, grid_workspace
-from casws.membership import TOL, length_scale
+from casws.membership import TOL, tolerance_scale
 from casws.report import _densify, directed_hausdorff
 from casws.result import Workspace
 
@@ -101,12 +101,12 @@ def member_function(model, workspace="maximal", phi=None, phi_range=None, tol=No
 
 
 def membership_tol(model, D) -> float:
-    """The slack of the checks' exact membership: casws's TOL (relative to the design's length
-    scale), or less where that would not be small beside the points' radius ``POINT_TOL * D``:
+    """The slack of the checks' exact membership: casws's TOL (relative to the design's size,
+    :func:`casws.membership.tolerance_scale`), or less where that would not be small beside the points' radius ``POINT_TOL * D``:
     at most a hundredth of it.  A workspace far smaller than its design's coordinates (a
     constant class 1e-3 of the length scale across) would otherwise have the membership's own
     widening, not the trace, decide whether a point has a non-member within the radius."""
-    return min(TOL, 0.01 * POINT_TOL * D / length_scale(model)) if D > 0 else TOL
+    return min(TOL, 0.01 * POINT_TOL * D / tolerance_scale(model)) if D > 0 else TOL
 
 
 def diameter(xy) -> float:

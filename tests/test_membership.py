@@ -152,3 +152,27 @@ def test_worst_phi_of_the_total_class():
     assert np.all(val <= dense + 1e-9)
     assert np.allclose(val, dense, atol=1e-7)
     assert np.all((phi >= -0.9 - 1e-12) & (phi <= -0.6 + 1e-12))
+
+
+def test_slack_scales_with_a_small_design():
+    """The slack TOL is relative to the design's size (membership.tolerance_scale), not to 1: a
+    two-leg design of millimetres given in metres (legs 1-1.5e-3) has a point 1e-8 of l1.max
+    beyond its outer circle out and one 1e-8 inside in, as the same design in millimetres does,
+    where a slack of 1e-9 m would take both in."""
+    from casws.membership import tolerance_scale
+    from casws.model import model_from_dict
+
+    def two_leg(k):
+        return model_from_dict({
+            "name": "two-leg-mm" if k < 1 else "two-leg", "base": {"A": [0.0, 0.0], "B": [1.0 * k, 0.0]}, "platform": {"P": [0.0, 0.0]},
+            "legs": [{"name": "l1", "base": "A", "platform": "P", "min": 1.0 * k, "max": 1.5 * k},
+                     {"name": "l2", "base": "B", "platform": "P", "min": 1.0 * k, "max": 1.5 * k}]})
+    for k in (1.0, 1e-3):
+        m = two_leg(k)
+        assert tolerance_scale(m) == pytest.approx(1.0 if k == 1.0 else 1.5e-3)
+        mem = Membership(m)
+        th = math.radians(55.0)                         # |P - B| in (k, 1.5 k): cos th in (1/3, 3/4)
+        r = 1.5 * k * np.array([1.0 + 1e-8, 1.0 - 1e-8])
+        x, y = r * math.cos(th), r * math.sin(th)
+        assert 1.0 * k < math.hypot(x[0] - k, y[0]) < 1.5 * k
+        assert mem.member(x, y).tolist() == [False, True]
