@@ -87,10 +87,9 @@ def follow_thin(ctx, follower, loops, cr):
 def _try(ctx, follower, loops, cr, starts, extent, stop, seen, what, split=True, beyond=False):
     """The first fine walk from ``starts`` ((loop, point) pairs), with each of
     :data:`FINE_CHORDS` in turn (the next only after a walk the checks did not prefer), that
-    the checks find less wrong (:func:`_score`; with
-    ``beyond``, no more wrong and reaching half a cell beyond the old loop).  A point and chord
-    in ``seen`` (walked from before: ``{key: None}`` when no walk came of it) are not walked
-    again.  Returns the loops and whether they
+    the checks find less wrong (:func:`_score`; with ``beyond``, no more wrong and reaching half
+    a cell beyond the old loop).  A point and chord in ``seen`` (walked from before: ``{key:
+    None}`` when no walk came of it) are not walked again.  Returns the loops and whether they
     changed."""
     h = ctx.classification.h
     best = _score(ctx, cr, loops)

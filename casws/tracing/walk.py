@@ -14,8 +14,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..geometry import segment_gap
+from .checks import crossings
 from .options import StopTrace
-from .state import TracePoint
+from .state import TraceLoop, TracePoint
 
 __all__ = ["Follower", "WalkResult", "walk"]
 
@@ -135,8 +136,6 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
 def _once_round(pts) -> list:
     """A walk round a loop smaller than the closing tolerance, less the last points that
     overlap its start: until no two of its segments cross."""
-    from .checks import crossings
-    from .state import TraceLoop
     pts = list(pts)
     while len(pts) > 3 and crossings([TraceLoop(pts, True, 1.0)]):
         pts.pop()
