@@ -323,3 +323,80 @@ def test_snap_puts_a_point_on_the_exact_boundary():
         u = snap(ctx, r0 * s, s, reach)
         assert abs(np.hypot(*u) - 1.0) < 1e-12 and member(u[0:1], u[1:2])[0]
     assert snap(ctx, 0.5 * s, s, 0.1) is None
+
+
+def test_retrace_keeps_no_collapsed_loop(monkeypatch):
+    """refine.retrace on a square of 16 points whose whole stretch is re-traced: a walk that
+    closes at once would leave one point, which the checks (they skip loops of fewer than three
+    points) score as clean; one that turns the loop inside out scores clean too. Neither is taken,
+    and a walk that keeps the square's orientation is."""
+    from dataclasses import dataclass
+    from types import SimpleNamespace
+
+    from casws.tracing import refine
+    from casws.tracing.state import TraceLoop, TracePoint
+    from casws.tracing.walk import WalkResult
+
+    t = np.linspace(0.0, 1.0, 4, endpoint=False)
+    sq = np.vstack([np.column_stack([t, 0 * t]), np.column_stack([1 + 0 * t, t]),
+                    np.column_stack([1 - t, 1 + 0 * t]), np.column_stack([0 * t, 1 - t])])
+    pts = [TracePoint(u=u, w=None, active=(), s1=np.zeros(2)) for u in sq]
+    log = SimpleNamespace(checkpoint=lambda: 0, rollback=lambda mark: None)
+
+    @dataclass(frozen=True)
+    class Ctx:                                   # the fields of TraceContext that retrace reads
+        options: object
+        log: object
+        h: float = 1e-3
+        chord: float = 0.1
+
+    ctx = Ctx(SimpleNamespace(refine_halvings=3, k_max=100), log)
+
+    orig = {id(p) for p in pts}
+
+    def score(cand):
+        # what the checks see: nothing in a loop of fewer than three points or turned inside
+        # out, else one count for each original point (the re-traced ones are new objects)
+        xy = np.array([p.u for p in cand])
+        return 0 if len(xy) < 3 or shoelace(xy) < 0 else sum(id(p) in orig for p in cand)
+
+    def copies(seq):
+        return [TracePoint(u=p.u.copy(), w=None, active=(), s1=np.zeros(2)) for p in seq]
+
+    for walked, taken in (([], False), (copies(reversed(pts[1:-1])), False), (copies(pts[1:-1]), True)):
+        monkeypatch.setattr(refine, "walk", lambda c, f, a, n, end=None, w=walked:
+                            WalkResult(points=[a] + list(w), closed=True))
+        loop = TraceLoop(list(pts), True, 0.1)
+        assert refine.retrace(ctx, None, loop, 0, len(pts) - 1, score) is taken
+        assert len(loop.points) == len(pts) and shoelace(loop.xy) == pytest.approx(1.0)
+        assert score(loop.points) == (2 if taken else len(pts))
+
+
+def test_walk_to_an_end_stops_after_one_round():
+    """walk with ``end``: a follower that steps round the unit circle by chords of 0.1 and an end
+    point off the circle, at (3, 0). The walk stops when it is back at its start (one round, about
+    2 pi / 0.1 = 63 steps), not after its budget of 1000; the result is not closed and says why."""
+    from dataclasses import dataclass
+
+    from casws.tracing.state import TracePoint
+    from casws.tracing.walk import walk
+
+    @dataclass(frozen=True)
+    class Ctx:
+        chord: float = 0.1
+        h: float = 0.01
+
+    class Circle:
+        def start(self, ctx, p):
+            return None
+
+        def step(self, ctx, cur, state):
+            t = math.atan2(cur.u[1], cur.u[0]) + 2.0 * math.asin(0.5 * ctx.chord)
+            return TracePoint(u=np.array([math.cos(t), math.sin(t)]), w=None, active=(), s1=np.zeros(2)), state
+
+    start = TracePoint(u=np.array([1.0, 0.0]), w=None, active=(), s1=np.zeros(2))
+    res = walk(Ctx(), Circle(), start, 1000, end=np.array([3.0, 0.0]))
+    assert not res.closed and res.reason.startswith("went round a loop")
+    assert 2 * math.pi / 0.1 - 2 <= len(res.points) <= 2 * math.pi / 0.1 + 2
+    near = walk(Ctx(), Circle(), start, 1000, end=np.array([-1.0, 0.0]))     # on the circle: reached
+    assert near.closed and abs(len(near.points) - math.pi / 0.1) <= 2

@@ -50,6 +50,7 @@ def retrace(ctx, follower, loop, i0, i1, score, extra=0.0) -> bool:
 
     old = score(pts)
     best = None
+    sign = np.sign(shoelace(np.array([p.u for p in pts])))
     # the walk may be longer than the stretch it replaces (a tip the chords cut off), but
     # not by much: three times its length, or the walk has gone the wrong way
     xy = np.array([p.u for p in pts[i0:i1 + 1]] + ([pts[0].u] if i1 >= n else []))
@@ -71,6 +72,9 @@ def retrace(ctx, follower, loop, i0, i1, score, extra=0.0) -> bool:
         if not res.closed:
             continue
         cand = splice(insert_bifurcations(lctx, res.points + [b], closed=False)[1:-1])
+        if len(cand) < 3 or np.sign(shoelace(np.array([p.u for p in cand]))) != sign:
+            continue                               # the loop collapsed or turned inside out: the
+                                                   # checks, which skip such loops, would find it clean
         left = score(cand)
         if best is None or left < best[0]:
             best = (left, cand, min(l, res.shortest))

@@ -153,6 +153,10 @@ def _final_checks(ctx, cls, loops, n_far):
     off = sum(len(segments_off_band(cls, lp, cls.h)) for lp in loops)
     if off:
         ctx.log.add(f"{off} boundary segments leave the boundary by more than the resolution")
+    flat = [lp for lp in loops if lp.closed and len(lp.points) < 3]
+    if flat:
+        p = flat[0].xy[0] if len(flat[0].xy) else (np.nan, np.nan)
+        ctx.log.add(f"{len(flat)} closed loops have fewer than three points, the first at ({p[0]:.6g}, {p[1]:.6g})")
     open_ = [lp for lp in loops if not lp.closed]
     if open_:
         p = open_[0].xy[0]

@@ -116,6 +116,11 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
                 if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
                     pts.append(new)
                 return WalkResult(pts, True, shortest=shortest)
+            if len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h) and _closes(pts, new, l, ctx.h) is not None:
+                # back at its start: the walk went round a loop that does not pass the end point
+                # (a stretch that jumps a neck to another loop); going on would go round again
+                return WalkResult(pts, False, f"went round a loop from ({start.u[0]:.6g}, {start.u[1]:.6g}) "
+                                              f"without reaching its end point", shortest=shortest)
         elif len(pts) >= 3 and (k := _repeats(pts, new, 1e-3 * sctx.chord)) is not None:
             # the walk found a point it has found before: it runs round a cycle that does not
             # pass its start (a start on a spur of the loop), which is the loop
