@@ -324,9 +324,16 @@ def _take_job(path: str, jobs, life) -> None:
 _SWEPT: set = set()            # cache folders whose stale build folders this process has removed
 
 
+#: Age (seconds) after which a job file in the cache is one that no build process will take.
+STALE_JOB_AGE = 3600.0
+
+
 def _remove_stale_builds(d: Path) -> None:
     """Remove the build folders ``build-<pid>-*`` of ``d`` whose build process is gone (one
-    killed before it could clean up), so that they do not pile up in the cache."""
+    killed before it could clean up), and the job files ``job-*.json`` older than
+    :data:`STALE_JOB_AGE` (a build process takes its jobs within seconds and exits at most
+    ``CASWS_BUILD_DRAIN`` seconds after its run: an old one was left by a build process that was
+    killed first), so that they do not pile up in the cache."""
     for tmp in d.glob("build-*-*"):
         try:
             pid = int(tmp.name.split("-")[1])
@@ -335,6 +342,13 @@ def _remove_stale_builds(d: Path) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
         except (ValueError, IndexError, PermissionError, OSError):
             pass                                   # not ours to judge: a live process, or no pid
+    old = time.time() - STALE_JOB_AGE
+    for job in d.glob("job-*.json"):
+        try:
+            if job.stat().st_mtime < old:
+                job.unlink()
+        except OSError:
+            pass
 
 
 def _abandon(job) -> None:

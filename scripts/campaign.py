@@ -116,16 +116,25 @@ def _tagged(tag) -> list:
     return found
 
 
-def run_process(cmd, timeout, cpu_limit=None) -> dict:
+#: Longest wait (seconds) for a run's background builds with ``builds="wait"``.
+BUILD_WAIT = 300.0
+
+
+def run_process(cmd, timeout, cpu_limit=None, builds="wait") -> dict:
     """Run a command in its own process group; kill the group after ``timeout`` seconds.
 
     ``cpu_limit`` (seconds, optional) also bounds the process's CPU time (RLIMIT_CPU): on a loaded
     machine the wall time measures the load, the CPU time the work.
 
     The trace leaves a background build process (casws.compiled, its own session) compiling the
-    design's kernels for a next run; each design runs once here, so what the run left behind
-    (found by a tag in its environment) is ended, so that it does not load the machine under the
-    next runs.  ``cpu`` is the CPU time of the process (and of the children it waited for).
+    design's kernels for a next run (found by a tag in its environment).  ``builds="wait"``: it
+    is let finish before the next run starts (at most :data:`BUILD_WAIT` s, not counted in the
+    run's time), as for a user who traces one design after another: a kernel structure is then
+    compiled for every run after its first.  ``"kill"``: it is ended at once, so that only the
+    builds that land within a run are there for the next ones (most runs of a structure then
+    run its kernels in CasADi's VM).  Either way it never loads the machine under the next run.
+    ``cpu`` is the CPU time of the process (and of the children it waited for); ``build_wait``
+    the seconds waited for the builds.
     """
     tag = f"{os.getpid()}-{time.monotonic_ns()}"
     env = {**os.environ, "CASWS_CAMPAIGN_RUN": tag}
@@ -154,20 +163,25 @@ def run_process(cmd, timeout, cpu_limit=None) -> dict:
                       or (proc.returncode == -signal.SIGKILL and cpu >= 0.9 * cpu_limit)):
         timed_out = True                     # RLIMIT_CPU: SIGXCPU at the soft limit, SIGKILL at the hard one
     left = _tagged(tag)
+    t1 = time.perf_counter()
+    while builds == "wait" and left and time.perf_counter() - t1 < BUILD_WAIT:
+        time.sleep(0.2)
+        left = _tagged(tag)
+    build_wait = time.perf_counter() - t1
     for pid in left:
         try:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
     return {"status": proc.returncode, "timed_out": timed_out, "seconds": seconds, "cpu": cpu,
-            "left": len(left), "stdout": out[-2000:], "stderr": err[-2000:]}
+            "left": len(left), "build_wait": build_wait, "stdout": out[-2000:], "stderr": err[-2000:]}
 
 
-def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reuse=None) -> dict:
+def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reuse=None, builds="wait") -> dict:
     """Trace one job as a whole process, compare with the grid, and return its row.
 
     ``reuse``: the job's row of an earlier campaign whose result is still in ``runs_dir``: the
-    trace is not run again, only judged again (``--recheck``).
+    trace is not run again, only judged again (``--recheck``).  ``builds``: see :func:`run_process`.
     """
     from casws.model import load_model
     from casws.result import Workspace
@@ -183,9 +197,9 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
     else:
         for f in (out_json, out_png, partial):
             f.unlink(missing_ok=True)
-        proc = run_process(cmd, timeout, cpu_limit)
+        proc = run_process(cmd, timeout, cpu_limit, builds)
     row = {**job, "class": class_label(job), "command": shlex.join(cmd), "status": proc["status"],
-           "seconds": proc["seconds"], "cpu": proc["cpu"], "subproblems": None, "complete": None, "missing": [], "failed": [],
+           "seconds": proc["seconds"], "cpu": proc["cpu"], "build_wait": proc.get("build_wait"), "subproblems": None, "complete": None, "missing": [], "failed": [],
            "note": None}
     path = out_json if out_json.exists() else (partial if partial.exists() else None)
     row["result"] = None if path is None else str(path)
@@ -323,8 +337,10 @@ def _commit() -> str:
 
 # ------------------------------------------------------------------ the campaign
 def run_campaign(jobs_, method, solver, timeout, grid_n, out, workers=1, progress=None, cpu_limit=None,
-                 previous=None, checkpoint=None) -> list:
+                 previous=None, checkpoint=None, builds="wait") -> list:
     """Run every job (on ``workers`` processes), rows in the order of the jobs.
+
+    ``builds``: what happens to each run's background builds (:func:`run_process`).
 
     ``previous``: rows of an earlier campaign by job name, judged again instead of traced again.
     ``checkpoint(rows)`` is called after every finished job with the rows done so far.
@@ -346,11 +362,11 @@ def run_campaign(jobs_, method, solver, timeout, grid_n, out, workers=1, progres
 
     if workers <= 1:
         for k, job in enumerate(jobs_):
-            done(k, run_job(job, method, solver, timeout, grid_n, runs, cpu_limit, previous.get(job_name(job))))
+            done(k, run_job(job, method, solver, timeout, grid_n, runs, cpu_limit, previous.get(job_name(job)), builds))
         return rows
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futs = {pool.submit(run_job, job, method, solver, timeout, grid_n, runs, cpu_limit,
-                            previous.get(job_name(job))): k for k, job in enumerate(jobs_)}
+                            previous.get(job_name(job)), builds): k for k, job in enumerate(jobs_)}
         for fut in as_completed(futs):
             done(futs[fut], fut.result())
     return rows
@@ -365,6 +381,10 @@ def _parser():
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per trace process (default 60)")
     ap.add_argument("--cpu-limit", type=float, metavar="S",
                     help="also kill a trace after S seconds of CPU time (for a loaded machine, with a larger --timeout)")
+    ap.add_argument("--builds", choices=("wait", "kill"), default="wait",
+                    help="each run's background kernel builds: let finish before the next run, untimed (default; "
+                         "as for a user tracing one design after another), or kill at once (only builds that land "
+                         "within a run help the next ones)")
     ap.add_argument("--classes", action="store_true", help="trace the constant, inclusive and total classes too")
     ap.add_argument("--no-maximal", action="store_true", help="leave the maximal workspace out")
     ap.add_argument("--grid", type=int, default=400, help="grid nodes per axis of the reference (default 400)")
@@ -421,7 +441,7 @@ def main(argv=None) -> int:
     t0, load0 = time.perf_counter(), os.getloadavg()
     doc = {"schema": SCHEMA, "designs": str(root), "seed": manifest.get("seed"), "method": args.method,
            "solver": args.solver, "timeout": args.timeout, "cpu_limit": args.cpu_limit, "grid": args.grid,
-           "workers": args.workers,
+           "workers": args.workers, "builds": args.builds,
            "command": shlex.join(["python", "scripts/campaign.py"] + (sys.argv[1:] if argv is None else list(argv))),
            "traced_by": None if old is None else (old.get("traced_by") or old["command"]), "commit": _commit(), "runs": len(todo)}
 
@@ -434,7 +454,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     rows = run_campaign(todo, args.method, args.solver, args.timeout, args.grid, out, args.workers,
                         progress=lambda m: print(m, file=sys.stderr, flush=True), cpu_limit=args.cpu_limit,
-                        previous=previous, checkpoint=checkpoint)
+                        previous=previous, checkpoint=checkpoint, builds=args.builds)
     checkpoint(rows, final=True)
     print("\n".join(doc["summary"]))
     return 0

@@ -291,8 +291,9 @@ def design_runs(request, tmp_path_factory):
         job = {"design": name, "family": e["family"], "file": str(DESIGNS / e["file"]), "workspace": "maximal",
                "phi": None, "phi_range": None}
         folder = tmp_path_factory.mktemp(name)
+        # builds="kill": the suite does not wait for the kernels' background builds
         runs[name] = (pool.submit(campaign.run_job, job, "chord", "lfopc", TRACE_TIMEOUT, GRID_N, folder,
-                                  cpu_limit=TRACE_CPU_LIMIT), folder)
+                                  cpu_limit=TRACE_CPU_LIMIT, builds="kill"), folder)
     yield runs
     pool.shutdown(cancel_futures=True)
 

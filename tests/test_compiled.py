@@ -224,9 +224,17 @@ def test_build_process_removes_the_build_folders_of_dead_processes(tmp_path):
         (d / "f.c").write_text("int x;")
     job = tmp_path / "job-1.json"
     job.write_text(json.dumps({"dir": str(tmp_path), "name": "n", "flags": [], "cc": "cc", "functions": []}))
+    # job files no build process took (it was killed first): one older than STALE_JOB_AGE goes,
+    # a recent one (a live run's, not yet taken) stays
+    left, recent = tmp_path / "job-old.json", tmp_path / "job-new.json"
+    for f in (left, recent):
+        f.write_text(job.read_text())
+    t = time.time() - bp.STALE_JOB_AGE - 60.0
+    os.utime(left, (t, t))
     import queue
     jobs = queue.Queue()
     bp._SWEPT.discard(str(tmp_path))
     bp._take_job(str(job), jobs, bp._Lifetime(os.getpid()))
     assert jobs.qsize() == 1 and not job.exists()
     assert not stale.exists() and live.exists()
+    assert not left.exists() and recent.exists()
