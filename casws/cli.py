@@ -16,7 +16,7 @@ import sys
 from . import __version__
 from .errors import cli_error
 
-__all__ = ["COMMANDS", "commands", "main"]
+__all__ = ["COMMANDS", "commands", "main", "run", "exit_now"]
 
 #: command -> (module, what it does); a command whose module is not there is left out.
 COMMANDS = {
@@ -52,6 +52,30 @@ def _entry(module: str):
     return main if callable(main) else importlib.import_module(f"{module}.cli").main
 
 
+def run(command_main, argv=None) -> int:
+    """``command_main(argv)``, its exit status; a reader of stdout that went away (``casws ... |
+    head``) ends it quietly with 141 (128 + SIGPIPE, as a shell reports it)."""
+    try:
+        return command_main(argv)
+    except BrokenPipeError:               # the reader is gone: nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+
+
+def exit_now(status: int) -> None:
+    """End a command-line process with ``status`` without the interpreter's teardown (freeing
+    casadi's and numpy's objects and modules, about 0.06 s of a trace): the exit handlers run,
+    the standard streams are flushed, and what the run wrote is closed already."""
+    import atexit
+    getattr(atexit, "_run_exitfuncs", lambda: None)()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(status if isinstance(status, int) else 1)
+
+
 def main(argv=None) -> int:
     """Dispatch ``argv`` (default ``sys.argv[1:]``) to a command's ``main``; returns its exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -65,11 +89,7 @@ def main(argv=None) -> int:
     name, rest = argv[0], argv[1:]
     if name not in cmds:
         return cli_error(f"casws: unknown command {name!r} (commands: {', '.join(cmds)}; casws --help)")
-    try:
-        return _entry(cmds[name][0])(rest)
-    except BrokenPipeError:               # casws ... | head: the reader is gone, nothing to say
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141                        # 128 + SIGPIPE, as a shell reports it
+    return run(_entry(cmds[name][0]), rest)
 
 
 if __name__ == "__main__":

@@ -147,6 +147,8 @@ class _Limits:
     arc_xi: np.ndarray      # (a,) True at the platform (xi), False at the base (zeta)
     arc_lo: np.ndarray      # (a,) arc start (radians, may be < -pi)
     arc_w: np.ndarray       # (a,) arc width in (0, 2 pi)
+    arc_u: np.ndarray       # (4, a) cos and sin of the arc's start, cos and sin of its end
+    arc_small: np.ndarray   # (a,) the arc is at most pi wide
     empty: bool             # some narrowed interval is empty: no point passes
     W: np.ndarray           # (4, 3K): [x, y, 1, x^2 + y^2] @ W = [a | b | c] of the K boundary equations
     lo2: np.ndarray         # (k,) squared leg minima, 0 where there is none
@@ -231,6 +233,8 @@ class Membership:
             aw.append(b2 - a2)
         leg, xi, alo, aw = np.array(leg, int), np.array(xi, bool), np.array(alo, float), np.array(aw, float)
         out = _Limits(lo=lo, hi=hi, arc_leg=leg, arc_xi=xi, arc_lo=alo, arc_w=aw, empty=empty,
+                      arc_u=np.array([np.cos(alo), np.sin(alo), np.cos(alo + aw), np.sin(alo + aw)]).reshape(4, -1),
+                      arc_small=aw <= math.pi,
                       W=self._equations(lo, hi, leg, xi, alo, aw), lo2=np.where(lo > 0, lo, 0.0) ** 2,
                       hi2=hi ** 2, ring_lo=lo - self.pn, ring_hi=hi + self.pn)
         if len(self._cache) < 64:
@@ -385,10 +389,23 @@ class Membership:
     def _arcs_hold(dx, dy, c, s, lim):
         """Whether every joint angle of ``lim`` is in its arc, for the legs' vectors (dx, dy)
         (..., a) at the orientations with cosine and sine (c, s) (..., 1)."""
-        # xi: the angle from N_U = R(phi) e_y (3.9), (3.11)-(3.12); zeta: from G_U = e_y (3.10), (3.13)-(3.14)
+        # xi: the angle from N_U = R(phi) e_y (3.9), (3.11)-(3.12); zeta: from G_U = e_y (3.10), (3.13)-(3.14),
+        # the angle of the vector (u, v) = (cos, sin) times the leg's length
         xi = lim.arc_xi
-        ang = np.arctan2(np.where(xi, -s * dy - c * dx, -dx), np.where(xi, -s * dx + c * dy, dy))
-        return np.all(np.mod(ang - lim.arc_lo, _TWO_PI) <= lim.arc_w, axis=-1)
+        if not xi.any():
+            u, v = dy, -dx
+        elif xi.all():
+            u, v = c * dy - s * dx, -s * dy - c * dx
+        else:
+            u, v = np.where(xi, c * dy - s * dx, dy), np.where(xi, -s * dy - c * dx, -dx)
+        # In the arc from e0 to e1 (counter-clockwise): cross(e0, w) >= 0 and cross(w, e1) >= 0 for
+        # an arc at most pi wide, either of them for a wider one (its complement is narrower than
+        # pi); exact to rounding at both ends, unlike an angle's arctan2 and modulo.
+        c0, s0, c1, s1 = lim.arc_u
+        after_start = c0 * v - s0 * u >= 0.0
+        before_end = u * s1 - v * c1 >= 0.0
+        inside = np.where(lim.arc_small, after_start & before_end, after_start | before_end)
+        return np.all(inside, axis=-1)
 
     # ------------------------------------------------------------ margins
     @cached_property

@@ -333,7 +333,9 @@ class Workspace:
         from matplotlib.figure import Figure        # not pyplot: no GUI backend, half the import time
         # no path simplification: a vector export keeps every boundary point (matplotlib would
         # merge nearly collinear ones, and repeat a loop's last vertex)
-        with matplotlib.rc_context({"path.simplify": False}):
+        # axes.titley fixed: the title is not moved above top tick labels (there are none), which
+        # would measure the x axis's extent once more
+        with matplotlib.rc_context({"path.simplify": False, "axes.titley": 1.0}):
             fig = Figure(figsize=(6, 6))
             # fixed margins for the title and tick labels: tight_layout would lay the text out
             # once more, a third of the time to draw the figure
@@ -341,7 +343,9 @@ class Workspace:
             self.plot(fig.subplots())
             title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
                     f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
-            save_figure(fig, path, dpi=130, metadata={"Title": title})
+            # PNG at zlib level 1: a fifth larger, and a fifth of the time to save the figure less
+            png = {"pil_kwargs": {"compress_level": 1}} if str(path).lower().endswith(".png") else {}
+            save_figure(fig, path, dpi=130, metadata={"Title": title}, **png)
 
 
 # ------------------------------------------------------------ reading back

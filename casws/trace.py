@@ -100,7 +100,6 @@ def _argument_error(args) -> str:
 
 def _run(args, plotter) -> int:
     """Load the model, trace, write; the exit status."""
-    from .export import check_export_path
     from .model import load_model
     from .workspaces import class_arguments
     from .tracing import TraceError, trace_workspace
@@ -108,7 +107,10 @@ def _run(args, plotter) -> int:
     workspace, phi, phi_range = class_arguments(args)
     design = None
     try:
-        exports = [check_export_path(p) for p in args.export]
+        exports = []
+        if args.export:
+            from .export import check_export_path
+            exports = [check_export_path(p) for p in args.export]
         if args.gradient is not None:
             from .design import Design
             design = Design.from_file(model_path, [k for k in args.gradient.split(",")])
@@ -140,28 +142,30 @@ def _run(args, plotter) -> int:
 
 
 def _write(args, ws, design, exports, plotter=None) -> int:
-    """Write the result (complete: --out, --plot, the exports; else the partial result); the status.
-    ``plotter``: a :class:`~casws.plot_process.PlotProcess` that draws the figure (else, or when it
-    fails, it is drawn here)."""
-    from .export import export
+    """Write the result (complete: --out, --plot, the exports; else the partial result), then say
+    so; the status.  ``plotter``: a :class:`~casws.plot_process.PlotProcess` that draws the figure
+    (else, or when it fails, it is drawn here).  The files come first: a reader of stdout that
+    goes away (``| head``) stops the run at its next print."""
+    if exports:
+        from .export import export
     if design is not None and ws.complete:
         from .gradient import GradientError
         try:
             ws.gradient = ws.area_gradient(design)
         except GradientError as exc:
             return cli_error(f"--gradient: {exc}")
-    if not args.quiet:
-        print(ws.summary())
     if not ws.complete:
-        if design is not None:
-            print("casws: no area gradient: the trace is incomplete", file=sys.stderr)
         # Never write a result that looks complete when it is not.
-        print("casws: incomplete trace, missing: " + "; ".join(ws.missing), file=sys.stderr)
         partial = incomplete_name(args.out)
         ws.to_json(partial)
+        written = [export(ws, incomplete_name(path)) for path in exports]
+        if not args.quiet:
+            print(ws.summary())
+        if design is not None:
+            print("casws: no area gradient: the trace is incomplete", file=sys.stderr)
+        print("casws: incomplete trace, missing: " + "; ".join(ws.missing), file=sys.stderr)
         print(f"casws: partial result written to {partial} (complete: false)", file=sys.stderr)
-        for path in exports:
-            path = export(ws, incomplete_name(path))
+        for path in written:
             print(f"casws: partial export written to {path}", file=sys.stderr)
         return 1
     ws.to_json(args.out)
@@ -170,6 +174,7 @@ def _write(args, ws, design, exports, plotter=None) -> int:
     for path in exports:
         export(ws, path)
     if not args.quiet:
+        print(ws.summary())
         print(f"wrote {', '.join(map(str, [args.out, args.plot, *exports]))}")
     return 0
 
@@ -181,4 +186,5 @@ def incomplete_name(path) -> Path:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .cli import exit_now, run
+    exit_now(run(main))

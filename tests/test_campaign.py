@@ -330,3 +330,19 @@ def test_points_check_of_a_workspace_far_smaller_than_its_design():
     assert cc.check_points(loose, pts, D)["inside"] == len(pts)
     inward = pts * (1.0 + 1e-5 * D)
     assert cc.check_points(tight, inward, D)["inside"] == len(pts)
+
+
+@pytest.mark.parametrize("builds", ["wait", "kill"])
+def test_run_process_waits_for_or_kills_what_the_run_left(builds):
+    """campaign.run_process: a command that leaves a process behind (as a trace leaves its build
+    process, found by the tag in its environment), here one that sleeps 1.5 s. ``wait``: the call
+    returns after it ended (``build_wait`` >= 1 s), not counted in ``seconds``; ``kill``: at once,
+    the process killed."""
+    code = ("import subprocess, sys; subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(1.5)'], "
+            "start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)")
+    row = campaign.run_process([sys.executable, "-c", code], timeout=30, builds=builds)
+    assert row["status"] == 0 and row["seconds"] < 1.0
+    if builds == "wait":
+        assert row["build_wait"] >= 1.0 and row["left"] == 0
+    else:
+        assert row["build_wait"] < 0.5 and row["left"] == 1

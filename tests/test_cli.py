@@ -88,3 +88,28 @@ def test_console_script_traces_as_python_m(tmp_path):
     # a usage line names the command as it was typed
     res = subprocess.run(_casws() + ["model", "--help"], capture_output=True, text=True, timeout=120)
     assert res.stdout.startswith("usage: casws model "), res.stdout
+
+
+def test_exit_now_runs_exit_handlers_and_flushes(tmp_path):
+    """cli.exit_now: the status, what was printed but not yet flushed (stdout to a pipe is
+    block-buffered), and the exit handlers' work all survive the exit without teardown."""
+    flag = tmp_path / "atexit.txt"
+    code = ("import atexit, sys; from casws.cli import exit_now; "
+            f"atexit.register(lambda: open({str(flag)!r}, 'w').write('ran')); "
+            "print('buffered line'); sys.stderr.write('err line'); exit_now(3)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 3 and p.stdout == "buffered line\n" and p.stderr == "err line"
+    assert flag.read_text() == "ran"
+
+
+def test_a_reader_that_goes_away_is_exit_141_not_a_traceback(tmp_path):
+    """``python -m casws.trace ... | head -0``: stdout's reader gone before the run prints; the
+    run still writes its result and figure, then ends with 141 (128 + SIGPIPE) at its first
+    print, with no traceback."""
+    out, png = tmp_path / "ws.json", tmp_path / "ws.png"
+    p = subprocess.Popen([sys.executable, "-m", "casws.trace", str(MODELS / "two_leg_L1.yaml"), "--out", str(out),
+                          "--plot", str(png)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdout.close()                                   # the reader is gone
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and out.exists() and png.exists()

@@ -400,3 +400,33 @@ def test_walk_to_an_end_stops_after_one_round():
     assert 2 * math.pi / 0.1 - 2 <= len(res.points) <= 2 * math.pi / 0.1 + 2
     near = walk(Ctx(), Circle(), start, 1000, end=np.array([-1.0, 0.0]))     # on the circle: reached
     assert near.closed and abs(len(near.points) - math.pi / 0.1) <= 2
+
+
+def test_normal_brackets_stop_at_the_width_asked_for():
+    """refine._normal_brackets with ``width``: the boundary y = 0.3 of the half plane y < 0.3 on
+    normals of reach 2 from (0, 0) and (5, 0): the bracket [t_in, t_out] holds the crossing and
+    (from the member sample ``origin``) is narrower than the width (1e-3), the deviation within
+    half of it of 0.3, with fewer
+    membership calls than the full 24 bisections (which give it to 1e-6)."""
+    from types import SimpleNamespace
+
+    from casws.tracing.refine import _normal_brackets
+
+    calls = []
+
+    def member(x, y):
+        calls.append(1)
+        return np.asarray(y, float) < 0.3
+
+    mem = SimpleNamespace(member=member)
+    mid = np.array([[0.0, 0.0], [5.0, 0.0]])
+    nrm = np.array([[0.0, 1.0], [0.0, 1.0]])
+    full = _normal_brackets(mem, mid, nrm, np.array([2.0, 2.0]))
+    n_full = len(calls)
+    calls.clear()
+    br = _normal_brackets(mem, mid, nrm, np.array([2.0, 2.0]), width=1e-3)
+    assert full.deviation == pytest.approx([0.3, 0.3], abs=1e-6)
+    assert br.deviation == pytest.approx([0.3, 0.3], abs=0.5e-3)
+    y_in, y_out = br.origin[:, 1] + br.t_in * br.direction[:, 1], br.origin[:, 1] + br.t_out * br.direction[:, 1]
+    assert np.all(br.t_out - br.t_in < 1e-3) and np.all(y_in < 0.3) and np.all(y_out >= 0.3)
+    assert len(calls) < n_full - 10

@@ -149,7 +149,9 @@ def densify(ctx, follower_kind, loop, rounds=6):
             return added
         mid = 0.5 * (xy[sel] + b[sel])
         nrm = np.column_stack([-d[sel, 1], d[sel, 0]]) / ln[sel, None]         # left: into the workspace
-        br = _normal_brackets(ctx.membership, mid, nrm, 0.5 * ln[sel])
+        # brackets to an eighth of the tolerance: the deviation is then known to a sixteenth of
+        # it, and problem (i) starts that near the boundary
+        br = _normal_brackets(ctx.membership, mid, nrm, 0.5 * ln[sel], width=0.125 * tol)
         far = np.flatnonzero(br.ok & (br.deviation > tol))
         new = {}
         for k in far:
@@ -212,10 +214,11 @@ class NormalBrackets:
     ok: np.ndarray
 
 
-def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24, finer=(129, 1025)) -> NormalBrackets:
+def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24, finer=(129, 1025), width=0.0) -> NormalBrackets:
     """The :class:`NormalBrackets` of segments with middles ``mid`` and unit normals ``nrm``
     within ``reach`` of the middle: the sign change of the membership nearest the middle
-    among ``samples`` samples, bisected ``bisections`` times (all segments at once).  A normal
+    among ``samples`` samples, bisected (all segments at once) ``bisections`` times, or fewer
+    once every bracket is narrower than ``width`` (a length).  A normal
     with no change is scanned again with the ``finer`` numbers of samples: near a tip the part
     its line crosses can be narrower than the spacing of the first scan (a long chord that cuts
     off the tip of a lens, whose deviation would otherwise never be seen)."""
@@ -228,6 +231,8 @@ def _normal_brackets(mem, mid, nrm, reach, samples=17, bisections=24, finer=(129
         ok[again], lo[again], hi[again], mlo[again] = ok2, lo2, hi2, m2
     t_member = np.where(mlo, lo, hi)                    # the member sample: the ray's origin
     for _ in range(bisections):
+        if float(np.max(np.abs(hi - lo) * reach, initial=0.0)) < width:
+            break
         tm = 0.5 * (lo + hi)
         pm = mid + (tm * reach)[:, None] * nrm
         same = mem.member(pm[:, 0], pm[:, 1]) == mlo
