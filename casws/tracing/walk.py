@@ -111,16 +111,10 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
         if until is not None and away > 2.0 * l and until(cur.u, new.u):
             return WalkResult(pts + [new], True, "until", shortest=shortest)
         if end is not None:
-            if float(np.hypot(*(new.u - end))) <= l:
-                # not past the end point, nor so near it that the last segment is a sliver
-                if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
-                    pts.append(new)
-                return WalkResult(pts, True, shortest=shortest)
-            if len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h) and _closes(pts, new, l, ctx.h) is not None:
-                # back at its start: the walk went round a loop that does not pass the end point
-                # (a stretch that jumps a neck to another loop); going on would go round again
-                return WalkResult(pts, False, f"went round a loop from ({start.u[0]:.6g}, {start.u[1]:.6g}) "
-                                              f"without reaching its end point", shortest=shortest)
+            res = _at_end(ctx, pts, new, end, away)
+            if res is not None:
+                res.shortest = shortest
+                return res
         elif len(pts) >= 3 and (k := _repeats(pts, new, 1e-3 * sctx.chord)) is not None:
             # the walk found a point it has found before: it runs round a cycle that does not
             # pass its start (a start on a spur of the loop), which is the loop
@@ -136,6 +130,24 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
+
+
+def _at_end(ctx, pts, new, end, away):
+    """A walk towards ``end``: its result once the new point is within l of the end, or when it
+    is back at its own start; else None (it goes on)."""
+    l, cur = ctx.chord, pts[-1]
+    if float(np.hypot(*(new.u - end))) <= l:
+        # not past the end point, nor so near it that the last segment is a sliver
+        if float(np.dot(new.u - end, end - cur.u)) < 0.0 and np.hypot(*(new.u - end)) > 0.25 * l:
+            pts.append(new)
+        return WalkResult(pts, True)
+    if len(pts) >= 3 and away > 2.0 * max(l, 2.0 * ctx.h) and _closes(pts, new, l, ctx.h) is not None:
+        # back at its start: the walk went round a loop that does not pass the end point (a
+        # stretch that jumps a neck to another loop); going on would go round again
+        u = pts[0].u
+        return WalkResult(pts, False, f"went round a loop from ({u[0]:.6g}, {u[1]:.6g}) without reaching its "
+                                      f"end point")
+    return None
 
 
 def _once_round(pts) -> list:
