@@ -430,3 +430,26 @@ def test_normal_brackets_stop_at_the_width_asked_for():
     y_in, y_out = br.origin[:, 1] + br.t_in * br.direction[:, 1], br.origin[:, 1] + br.t_out * br.direction[:, 1]
     assert np.all(br.t_out - br.t_in < 1e-3) and np.all(y_in < 0.3) and np.all(y_out >= 0.3)
     assert len(calls) < n_full - 10
+
+
+def test_first_switch_brackets_the_first_change_and_can_require_the_start():
+    """scan.first_switch on the segment x in [0, 1] of the line y = 0 through the member interval
+    [0.2, 0.6] and the member interval [0.8, 0.9]: the first exit (want False) after a member is
+    bracketed at 0.6 to the refined spacing (1/16/64), by one batch or by portions alike; with
+    ``from_start`` a start outside gives None, while without it the first exit after the first
+    member is still found."""
+    from casws.tracing.scan import first_switch
+
+    def member(p):
+        x = p[:, 0]
+        return ((x >= 0.2) & (x <= 0.6)) | ((x >= 0.8) & (x <= 0.9))
+
+    def path_from(x0):
+        return lambda t: np.column_stack([x0 + np.asarray(t, float), np.zeros(np.size(t))])
+
+    for portions in ((0.35, 1.0), (1.0,)):
+        ta, tb = first_switch(member, path_from(0.3), 0.0, 0.7, 16, False, portions=portions, from_start=True)
+        assert 0.3 + ta <= 0.6 < 0.3 + tb and tb - ta == pytest.approx(0.7 / 16 / 64)
+    assert first_switch(member, path_from(0.0), 0.0, 1.0, 16, False, from_start=True) is None
+    ta, tb = first_switch(member, path_from(0.0), 0.0, 1.0, 16, False)
+    assert ta <= 0.6 < tb

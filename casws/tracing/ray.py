@@ -66,8 +66,6 @@ class RayFollower(Follower):
         """Problem (i) from u0 along u0 -> q (or u0 -> ``through``), if u0 is a member that sees q
         (the ray's first exit is within a tenth of the section of q); else None."""
         mem = ctx.membership
-        if not mem.member(u0[0:1], u0[1:2])[0]:
-            return None
         s = unit((q if through is None else through) - u0)
         reach = float(np.hypot(*(q - u0))) + 0.5 * d
 
@@ -78,7 +76,9 @@ class RayFollower(Follower):
             return mem.member(p[:, 0], p[:, 1])
 
         n = int(min(256, max(16, math.ceil(reach / max(0.5 * ctx.h, 1e-300)))))
-        br = first_switch(member, path, 0.0, reach, n, False)
+        # one batch: the exit sought is near q, at the ray's far end, past any first portion; u0
+        # itself (the first sample) must be a member
+        br = first_switch(member, path, 0.0, reach, n, False, portions=(1.0,), from_start=True)
         if br is None:
             return None
         t_in, t_out = br

@@ -14,7 +14,7 @@ import numpy as np
 __all__ = ["first_switch"]
 
 
-def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.0)):
+def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.0), from_start=False):
     """The first parameter in (t0, t1] where ``member(path(t))`` becomes ``want``, after a sample
     that is not ``want``.
 
@@ -29,6 +29,9 @@ def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.
     want : bool
     refine : tuple of int
         Samples of each refinement of the bracket.
+    from_start : bool
+        None unless the sample at t0 is not ``want``: the switch sought is the path's first
+        one from its start.
 
     Returns
     -------
@@ -45,6 +48,8 @@ def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.
     for frac in portions:
         stop = min(n + 1, max(done + 1, int(math.ceil(frac * (n + 1)))))
         v = member(path(ts[done:stop]))
+        if from_start and done == 0 and v[0] == want:
+            return None
         vals = np.concatenate([vals, v])
         for k in range(done, stop):
             if vals[k] == want:
