@@ -52,6 +52,8 @@ class Problem:
     scale : float
         Length scale L of section 4.2.8: lengths in x and g are divided by L
         so that they are of the order of radians.  ``u = L * x[index["u"]]``.
+    wscale : float
+        The unit W of the orientation coordinates in x: ``w = W * x[index["w"]]``.
     gscale : numpy.ndarray or None
         Per row of g, the factor that turns a margin of the NLP back into the
         constraint's own unit (L for lengths, 1 for angles).
@@ -71,6 +73,7 @@ class Problem:
     lbx: np.ndarray | None = None
     ubx: np.ndarray | None = None
     scale: float = 1.0
+    wscale: float = 1.0
     gscale: np.ndarray | None = None
     pdefault: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
@@ -202,11 +205,11 @@ class Problem:
 
     def encode(self, u, w=None) -> np.ndarray:
         """Physical output u (and intermediate w) -> decision vector, using
-        ``index`` and ``scale`` (u is divided by L, w is taken as it is)."""
+        ``index``, ``scale`` and ``wscale`` (u is divided by L, w by W)."""
         x = np.zeros(self.nx)
         x[self.index["u"]] = np.asarray(u, float).reshape(-1) / self.scale
         if "w" in self.index and w is not None:
-            x[self.index["w"]] = np.asarray(w, float).reshape(-1)
+            x[self.index["w"]] = np.asarray(w, float).reshape(-1) / self.wscale
         return x
 
     def decode_u(self, x) -> np.ndarray:
@@ -215,7 +218,7 @@ class Problem:
 
     def decode_w(self, x):
         """Decision vector -> intermediate coordinates w (None if the problem has none)."""
-        return self.part(x, "w").copy() if "w" in self.index else None
+        return self.part(x, "w") * self.wscale if "w" in self.index else None
 
     @staticmethod
     def from_expressions(kind, x, f, g=None, lbg=None, ubg=None, names=None, p=None, **kw) -> "Problem":

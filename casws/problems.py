@@ -3,13 +3,17 @@
 Every builder returns one :class:`~casws.nlp.Problem` whose parameters p hold
 everything that changes between sub-problems, so one built problem serves a
 whole trace.  Decision variables are scaled as in section 4.2.8:
-``x = [x_P / L, y_P / L, phi]`` (``[x_P / L, y_P / L]`` without orientation),
-L = ``model.length_scale``; length margins are divided by L too, angles stay
-in radians.  Use :func:`encode` / :func:`decode` (or the problem's ``index``
-and ``scale``) to convert.
+``x = [x_P / L, y_P / L, phi / W]`` (``[x_P / L, y_P / L]`` without
+orientation), L = ``model.length_scale``; length margins are divided by L too,
+angles stay in radians.  W (:func:`orientation_scale`) gives phi the lever arm
+of the working point: a unit step of either moves the platform joints about L.
+Without it a design whose platform is small next to its legs' strokes has a
+flat direction in phi, along which LFOPC's trajectory creeps for thousands of
+steps.  Use :func:`encode` / :func:`decode` (or the problem's ``index``,
+``scale`` and ``wscale``) to convert.
 
 Every number of the model (joint coordinates, leg, joint and orientation limits,
-and L) enters the graphs as an entry of the parameter ``design`` (appended to p,
+L and W) enters the graphs as an entry of the parameter ``design`` (appended to p,
 default the model's values; :func:`design_vector`), not as a constant: two
 designs with the same structure (legs, which joint limits, orientation limits)
 then have the same graphs, so that a compiled solver kernel (LFOPC's, in the
@@ -37,9 +41,11 @@ from .nlp import Problem
 
 __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "bifurcation_family",
            "bifurcation_weights", "nearest_problem", "pi_point_problem", "crossing_family",
-           "encode", "decode", "decode_u", "decode_w", "model_constraints", "design_vector"]
+           "encode", "decode", "decode_u", "decode_w", "model_constraints", "design_vector", "orientation_scale"]
 
 TWO_PI = 2.0 * np.pi
+#: Bounds of the orientation scale W (:func:`orientation_scale`).
+WSCALE_RANGE = (1.0, 32.0)
 
 
 class _Numbers:
@@ -100,17 +106,33 @@ class _Numbers:
 @lru_cache(maxsize=None)
 def _design(model):
     """``(gm, theta, L, sym)``: the model whose graphs take its numbers as ``theta``
-    (:class:`_Numbers`), those symbols, the symbol of L, and ``sym = [theta; L]`` (the
-    parameter ``design``)."""
+    (:class:`_Numbers`), those symbols, the symbol of L, and ``sym = [theta; L; W]`` (the
+    parameter ``design``; W: :func:`orientation_scale`)."""
     numbers = _Numbers(model)
-    sym = ca.SX.sym("design", numbers.n + 1)
+    sym = ca.SX.sym("design", numbers.n + 2)
     return model.with_parameters(numbers), sym[:numbers.n], sym[numbers.n], sym
 
 
+def orientation_scale(model) -> float:
+    """W, the unit of phi in the decision vectors (``phi = W x[2]``): L over the largest
+    distance of a leg's platform joint from the working point (the lever arm through which
+    phi moves the legs), within :data:`WSCALE_RANGE`; 1 without an orientation coordinate.
+
+    A unit step in x then moves the platform joints about L whether it is a step of the
+    working point or of phi (4.2.8, for phi).  Never below 1: the joint-angle and
+    orientation limits are in radians, and on designs whose platform is larger than the
+    legs' strokes a finer unit of phi made LFOPC slower, not faster."""
+    if not model.has_w:
+        return 1.0
+    arm = max(math.hypot(*leg.platform_xy) for leg in model.legs)
+    lo, hi = WSCALE_RANGE
+    return float(min(hi, max(lo, model.length_scale / arm))) if arm > 0 else hi
+
+
 def design_vector(model) -> np.ndarray:
-    """The default of every problem's parameter ``design``: the model's numbers and L
-    (:class:`_Numbers`)."""
-    return np.append(_Numbers(model).values, model.length_scale)
+    """The default of every problem's parameter ``design``: the model's numbers, L and W
+    (:class:`_Numbers`, :func:`orientation_scale`)."""
+    return np.append(_Numbers(model).values, [model.length_scale, orientation_scale(model)])
 
 
 def _with_design(model, p, pindex, pdefault):
@@ -128,9 +150,9 @@ def _vars(model, fixed_w=False):
     variable but the symbol returned last, which the builder appends to p as
     parameter ``w``: the problem at a fixed orientation (constant, total and
     dextrous workspaces, :mod:`casws.workspaces`).  Otherwise that symbol is empty.
-    ``u = L z`` with the symbol L of :func:`_design`.
+    ``u = L z[0:2]`` and ``phi = W z[2]`` with the symbols L and W of :func:`_design`.
     """
-    L = _design(model)[2]
+    L, W = _design(model)[2], _design(model)[3][-1]
     fixed = bool(fixed_w and model.has_w)
     z = ca.SX.sym("z", 2 + (0 if fixed else model.nw))
     u = L * z[0:2]
@@ -139,7 +161,7 @@ def _vars(model, fixed_w=False):
     if fixed:
         w = wpar
     elif model.has_w:
-        w = z[2:3]
+        w = W * z[2:3]
         index["w"] = slice(2, 3)
     else:
         w = ca.SX(0, 1)
@@ -182,13 +204,13 @@ def encode(model, u, w=None) -> np.ndarray:
     if not model.has_w:
         return u.copy()
     w = 0.0 if w is None else float(np.asarray(w, float).reshape(-1)[0])
-    return np.concatenate([u, [w]])
+    return np.concatenate([u, [w / orientation_scale(model)]])
 
 
 def decode(model, x) -> tuple:
     """Scaled decision vector -> ``(u, phi)``; phi is None without orientation."""
     x = np.asarray(x, float).reshape(-1)
-    return x[:2] * model.length_scale, (float(x[2]) if model.has_w else None)
+    return x[:2] * model.length_scale, (float(x[2]) * orientation_scale(model) if model.has_w else None)
 
 
 def decode_u(model, x) -> np.ndarray:
@@ -217,7 +239,8 @@ def _problem(model, kind, z, p, f, g_parts, index, pindex, pdefault, meta=None):
     meta.setdefault("model", model.name)
     return Problem(kind=kind, nlp={"x": z, "p": p, "f": f, "g": g}, lbg=np.array(lbg), ubg=np.array(ubg),
                    names=tuple(names), index=index, pindex=pindex, scale=model.length_scale,
-                   gscale=np.array(gscale), pdefault=pdefault, meta=meta)
+                   wscale=orientation_scale(model) if "w" in index else 1.0, gscale=np.array(gscale),
+                   pdefault=pdefault, meta=meta)
 
 
 def _model_part(model, u, w, fixed_w=False):
@@ -423,7 +446,7 @@ def pi_point_problem(model, active1: tuple, active2: tuple) -> Problem:
     A P-I point is where two bifurcation paths cross in the x-y plane at two
     different orientations: find (u, phi1, phi2) with the constraints
     ``active1`` active at (u, phi1) and ``active2`` active at (u, phi2).
-    Decision variables ``[x / L, y / L, phi1, phi2]``; no parameters.
+    Decision variables ``[x / L, y / L, phi1 / W, phi2 / W]``; no parameters.
     """
     if not model.has_w:
         raise ValueError("a P-I point needs an orientation coordinate")
@@ -432,8 +455,9 @@ def pi_point_problem(model, active1: tuple, active2: tuple) -> Problem:
             raise KeyError(f"unknown constraint {n!r}; known: {', '.join(model.constraint_names)}")
     z = ca.SX.sym("z", 4)
     u = _design(model)[2] * z[0:2]
+    W = _design(model)[3][-1]
     f = ca.SX(0)
-    for act, w in ((active1, z[2:3]), (active2, z[3:4])):
+    for act, w in ((active1, W * z[2:3]), (active2, W * z[3:4])):
         g, names, _ = model_constraints(model, u, w)
         idx = [names.index(n) for n in act]
         f = f + ca.sumsqr(g[idx])

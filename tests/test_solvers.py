@@ -325,7 +325,8 @@ def test_chord_step_near_a_corner(lfopc, ipopt):
 
     m = load_model(Path(__file__).resolve().parents[1] / "models" / "haug_standard.yaml")
     prob = chord_problem(m)
-    x0 = np.array([0.7372093158355609, 1.6817640903073205, -0.226637287536304])
+    # the start (x / L, y / L, phi) of the trace, in the problem's decision vector
+    x0 = prob.encode(np.array([0.7372093158355609, 1.6817640903073205]) * m.length_scale, [-0.226637287536304])
     p = prob.pack(ub=[0.47442751139606487, 1.0981735749133748], s1=[-0.9778694639094424, 0.2092159447878184],
                   l=0.03172706138037811, direction=1.0, phi_sign=0.0)
     a = lfopc.solve(prob, x0, p)

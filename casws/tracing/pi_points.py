@@ -31,11 +31,11 @@ def pi_solve(ctx, a: TracePoint, b: TracePoint):
     if not ctx.has_w or len(a.active) < need or len(b.active) < need:
         return None
     pp = pi_point_problem(ctx.model, tuple(a.active[:need]), tuple(b.active[:need]))
-    r = ctx.runner.solve(pp, np.concatenate([0.5 * (a.u + b.u) / ctx.L, [a.w, b.w]]), pp.pack(), "pi_point")
+    r = ctx.runner.solve(pp, pp.encode(0.5 * (a.u + b.u), [a.w, b.w]), pp.pack(), "pi_point")
     if not r.success or r.f > 1e-14:
         return None
     u = pp.decode_u(r.x)
-    w1, w2 = float(r.x[2]), float(r.x[3])
+    w1, w2 = map(float, pp.decode_w(r.x))
     if abs(math.remainder(w1 - w2, 2 * math.pi)) < 1e-3:
         return None                                   # one configuration: not a P-I point
     m = ctx.membership.margins(np.array([u[0], u[0]]), np.array([u[1], u[1]]), np.array([w1, w2]))
