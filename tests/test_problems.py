@@ -74,6 +74,32 @@ def test_length_scale(two, haug):
     assert haug.length_scale == pytest.approx((2 * (2 - math.sqrt(2)) + math.sqrt(3) - 1) / 3, rel=EXACT)
 
 
+def test_orientation_scale(two, haug, model_writer):
+    """W = L / (largest distance of a platform joint from P), within [1, 32]: Haug's platform
+    (joints at distance 1, L = 0.634) keeps phi in radians; shrunk to joints at 0.05 it is
+    L / 0.05 = 12.7; at 1e-3, 32; the two-leg manipulator has no phi.  Encoding divides phi
+    by W and decoding multiplies, in the problems and the module functions alike."""
+    from casws.problems import orientation_scale
+    assert orientation_scale(two) == 1.0 and orientation_scale(haug) == 1.0
+    text = (MODELS / "haug_standard.yaml").read_text()
+    assert text.count("platform: {A: [-1, 0], B: [1, 0]}") == 1
+    for r, want in ((0.05, haug.length_scale / 0.05), (1e-3, 32.0)):
+        m = load_model(model_writer.text(text.replace("platform: {A: [-1, 0], B: [1, 0]}",
+                                                      f"platform: {{A: [-{r}, 0], B: [{r}, 0]}}")))
+        assert m.length_scale == pytest.approx(haug.length_scale, rel=EXACT)
+        assert orientation_scale(m) == pytest.approx(want, rel=EXACT)
+        prob = ray_problem(m)
+        x = prob.encode([0.1, 1.2], [0.3])
+        assert x[2] == pytest.approx(0.3 / want, rel=EXACT) and prob.decode_w(x)[0] == pytest.approx(0.3, rel=EXACT)
+        assert np.allclose(encode(m, [0.1, 1.2], 0.3), x, rtol=EXACT, atol=0)
+        assert decode(m, x)[1] == pytest.approx(0.3, rel=EXACT)
+        # the graphs take phi = W x[2]: the margins at x are those at (u, 0.3)
+        g = prob.evaluate(x, prob.pack(u0=(0.0, 0.0), s=(1.0, 0.0)))[1]
+        mine = np.asarray(m.functions["margins"]([0.1, 1.2], [0.3]), float).reshape(-1)
+        unit = np.array([m.length_scale if k == "length" else 1.0 for k in m.constraint_units])
+        assert np.allclose(g[:len(mine)] * unit, mine, rtol=1e-12, atol=1e-12)
+
+
 # ================================================================ ray (i)/(a)
 @pytest.mark.parametrize("s", RAYS, ids=[f"s=({a:.3f},{b:.3f})" for a, b in RAYS])
 def test_ray_at_circle_point(two, s):

@@ -4,6 +4,8 @@ Every test asserts the optimum to a stated tolerance and that LFOPC and IPOPT
 agree; LFOPC's phase-2 handling is checked in both of its cases.
 """
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -390,3 +392,45 @@ def test_row_weights():
     from casws.solvers.lfopc.phases import row_weights
     J = np.array([[3.0, 4.0], [0.5, 0.0], [np.nan, 1.0], [0.0, 0.0]])
     assert row_weights(J) == pytest.approx([1 / 25, 1.0, 1.0, 1.0])
+
+
+SMALL_PLATFORM = """name: small-platform
+description: seed 5551221 design 072 of scripts/random_designs.py, a platform 3.6 across on legs of strokes 32-45
+base:
+  B1: [20.7372837513, 1.73847148273]
+  B2: [-29.96415624, 0.8695421803]
+  B3: [10.1558275764, -43.2243906667]
+triangle: {r1: 3.62590853337, r2: 4.02290604138, r3: 3.29714244188, mu: 70.87281715deg, working_point: C}
+legs:
+- {name: l1, base: B1, platform: B, min: 31.3165715725, max: 76.8943724036}
+- {name: l2, base: B2, platform: C, min: 27.3198909605, max: 59.2856574989}
+- {name: l3, base: B3, platform: A, min: 6.10409346658, max: 47.0193455587}
+"""
+
+
+def test_small_platform_ray_is_not_flat_in_phi(model_writer):
+    """A ray problem of a design whose platform is small next to its legs' strokes, from a
+    trace (the ray leaves the workspace where l3.min binds, phi free).  With phi itself a
+    decision variable, its direction was nearly flat: LFOPC ran 20,000 steps to max_iter and
+    its retry 3,200 more.  In units of W = L / lever arm (about 9.8 here) it takes a few
+    hundred, and both backends find the trace's point."""
+    from casws.model import load_model
+    from casws.problems import orientation_scale, ray_problem
+    from casws.solvers import get_solver
+    m = load_model(model_writer.text(SMALL_PLATFORM))
+    arm = max(math.hypot(*leg.platform_xy) for leg in m.legs)
+    assert orientation_scale(m) == pytest.approx(m.length_scale / arm, rel=1e-12)
+    assert 9.0 < orientation_scale(m) < 11.0
+    prob = ray_problem(m)
+    p = prob.pack(u0=[9.676555312196154, -40.00302299131016], s=[0.8034989589278885, -0.5953061590491058])
+    x0 = prob.encode([10.23712253357991, -40.41834290646731], [-2.4833140821088353])
+    assert x0[2] == pytest.approx(-2.4833140821088353 / orientation_scale(m), rel=1e-12)
+    a = get_solver("lfopc").solve(prob, x0, p)           # fresh solvers: no warm time step
+    b = get_solver("ipopt").solve(prob, x0, p)
+    assert a.success and b.success, (a.message, b.message)
+    assert a.iterations <= 2000 and "retry" not in a.info
+    assert set(a.active) == set(b.active) == {"l3.min"}
+    assert np.max(np.abs(a.x - b.x)) <= AGREE
+    # the boundary point of the trace, 5e-4 from the start and 20 degrees of phi away
+    assert np.max(np.abs(prob.decode_u(a.x) - [10.237507749026472, -40.41862830960985])) <= 1e-6 * m.length_scale
+    assert prob.decode_w(a.x)[0] == pytest.approx(-2.836863695579588, abs=1e-6)

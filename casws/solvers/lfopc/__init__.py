@@ -77,8 +77,9 @@ Scale and defaults
 Snyman's defaults are for problems of unit scale: time step dt0 = 0.5,
 maximum step DELTA = 1, m = 3, delta1 = 0.001, gradient tolerance 1e-5.
 casws's NLP variables are already scaled to order one by the problem
-builders (lengths divided by the length scale L of section 4.2.8, angles in
-radians), so these defaults carry over *in NLP units*:
+builders (lengths divided by the length scale L of section 4.2.8, phi by
+the orientation scale W of :func:`casws.problems.orientation_scale`), so
+these defaults carry over *in NLP units*:
 
 * ``delta`` (DELTA): ``problem.meta["lfopc_delta"]`` if set; for problem (b)
   the chord length l / L (the radius of its circle: one step cannot carry the
@@ -87,7 +88,7 @@ radians), so these defaults carry over *in NLP units*:
   violations of at most 5e-4, so that a ray started at the radiating point
   stops at its first exit from the workspace, as IPOPT started there does,
   instead of crossing a shallow infeasible gap to a farther local maximum of
-  the reach); else 1 (one unit = L in length, 1 rad in angle).  A tracer may
+  the reach); else 1 (one unit = L in length, W rad in phi).  A tracer may
   pass its own (per solver or per call, ``solve(..., delta=...)``) to keep
   the trace in the local valley of the boundary (B.5).
 * objective scale: f enters the penalty as ``f_scale * f`` with f_scale =
