@@ -16,7 +16,7 @@ from .errors import ModelError
 from .fileio import load_json, save_figure, write_json
 from .geometry import dist_to_polyline, segment_distances, shoelace, winding
 
-__all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "shoelace", "winding", "dist_to_polyline",
+__all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "plot_figure", "shoelace", "winding", "dist_to_polyline",
            "segment_distances", "check_result"]
 
 SCHEMA = "casws.result/1"
@@ -326,26 +326,42 @@ class Workspace:
         ax.autoscale_view()
         return ax
 
-    def save_plot(self, path) -> None:
+    def save_plot(self, path, figure=None) -> None:
         """Plot to an image file, atomically: PNG, or SVG and PDF as vector graphics (the format
-        by the extension).  The file's metadata title gives the area in full precision."""
+        by the extension).  The file's metadata title gives the area in full precision.
+        ``figure``: an empty ``(Figure, Axes)`` of :func:`plot_figure` to draw in (default: a new one)."""
         import matplotlib
-        from matplotlib.figure import Figure        # not pyplot: no GUI backend, half the import time
-        # no path simplification: a vector export keeps every boundary point (matplotlib would
-        # merge nearly collinear ones, and repeat a loop's last vertex)
-        # axes.titley fixed: the title is not moved above top tick labels (there are none), which
-        # would measure the x axis's extent once more
-        with matplotlib.rc_context({"path.simplify": False, "axes.titley": 1.0}):
-            fig = Figure(figsize=(6, 6))
-            # fixed margins for the title and tick labels: tight_layout would lay the text out
-            # once more, a third of the time to draw the figure
-            fig.subplots_adjust(left=0.12, right=0.97, bottom=0.07, top=0.95)
-            self.plot(fig.subplots())
+        with matplotlib.rc_context(_PLOT_RC):
+            fig, ax = figure or plot_figure()
+            self.plot(ax)
             title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area " \
                     f"{self.area!r}" + ("" if self.complete else " INCOMPLETE")
             # PNG at zlib level 1: a fifth larger, and a fifth of the time to save the figure less
             png = {"pil_kwargs": {"compress_level": 1}} if str(path).lower().endswith(".png") else {}
             save_figure(fig, path, dpi=130, metadata={"Title": title}, **png)
+
+
+# no path simplification: a vector export keeps every boundary point (matplotlib would merge
+# nearly collinear ones, and repeat a loop's last vertex); axes.titley fixed: the title is not
+# moved above top tick labels (there are none), which would measure the x axis's extent once more
+_PLOT_RC = {"path.simplify": False, "axes.titley": 1.0}
+
+
+def plot_figure(ticks=0):
+    """An empty figure for :meth:`Workspace.save_plot`: ``(Figure, Axes)``, with ``ticks``
+    tick objects made on each axis ahead of drawing (as the plotting process does while the
+    run traces: a tenth of the time to draw a figure)."""
+    import matplotlib
+    from matplotlib.figure import Figure        # not pyplot: no GUI backend, half the import time
+    with matplotlib.rc_context(_PLOT_RC):
+        fig = Figure(figsize=(6, 6))
+        # fixed margins for the title and tick labels: tight_layout would lay the text out once
+        # more, a third of the time to draw the figure
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.07, top=0.95)
+        ax = fig.subplots()
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.get_major_ticks(ticks)
+    return fig, ax
 
 
 # ------------------------------------------------------------ reading back

@@ -168,8 +168,9 @@ def _write(args, ws, design, exports, plotter=None) -> int:
         for path in written:
             print(f"casws: partial export written to {path}", file=sys.stderr)
         return 1
+    drawing = plotter is not None and plotter.request(ws, args.plot)       # drawn while the JSON is written
     ws.to_json(args.out)
-    if plotter is None or not plotter.save(args.out, args.plot):
+    if not (drawing and plotter.wait()):
         ws.save_plot(args.plot)
     for path in exports:
         export(ws, path)

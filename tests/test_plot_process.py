@@ -17,32 +17,37 @@ def _pixels(path):
 
 
 def test_plot_process_draws_the_runs_figure(tmp_path):
-    """A traced two-leg result: the PNG of the plotting process (from the written JSON) has the
-    pixels of the PNG drawn in the run from the result in memory, and so has the command's."""
+    """A traced two-leg result: the PNG of the plotting process (from the pickled result) has the
+    pixels of the PNG drawn in the run from the result in memory, and of the one drawn from the
+    written JSON read back; and so has the command's."""
     from casws.model import load_model
+    from casws.result import Workspace
     from casws.tracing import trace_workspace
     ws = trace_workspace(load_model(MODELS / "two_leg_L3.yaml"), solver="ipopt")
     out = tmp_path / "r.json"
     ws.to_json(out)
     ws.save_plot(tmp_path / "here.png")
+    Workspace.from_json(out).save_plot(tmp_path / "back.png")
     with PlotProcess() as pp:
-        assert pp.save(out, tmp_path / "there.png")
+        assert pp.save(ws, tmp_path / "there.png")
     a, b = _pixels(tmp_path / "here.png"), _pixels(tmp_path / "there.png")
     assert a.shape == b.shape and np.array_equal(a, b)
+    assert np.array_equal(_pixels(tmp_path / "back.png"), a)
     assert trace_cli.main([str(MODELS / "two_leg_L3.yaml"), "--solver", "ipopt", "--out", str(tmp_path / "c.json"),
                            "--plot", str(tmp_path / "cli.png"), "--quiet"]) == 0
     assert np.array_equal(_pixels(tmp_path / "cli.png"), a)
 
 
 def test_plot_process_failure_is_false_and_leaves_nothing(tmp_path):
-    """A result it cannot read: save() says False (the run then draws the figure itself), and the
-    process has ended."""
-    bad = tmp_path / "bad.json"
-    bad.write_text("{}")
-    pp = PlotProcess()
-    assert pp.save(bad, tmp_path / "x.png") is False
-    assert not (tmp_path / "x.png").exists()
-    assert pp.proc.poll() is not None
+    """A figure it cannot save (its folder is missing), or an object that is not a result:
+    save() says False (the run then draws the figure itself), and the process has ended."""
+    from casws.result import Workspace
+    ws = Workspace(model="m", method="chord", solver="lfopc", loops=[])
+    for what, png in ((ws, tmp_path / "missing" / "x.png"), ({"model": "m"}, tmp_path / "y.png")):
+        pp = PlotProcess()
+        assert pp.save(what, png) is False
+        assert not png.exists()
+        assert pp.proc.poll() is not None
     # closing a process that never got a request ends it too
     pp2 = PlotProcess()
     pp2.close()
