@@ -453,3 +453,33 @@ def test_first_switch_brackets_the_first_change_and_can_require_the_start():
     assert first_switch(member, path_from(0.0), 0.0, 1.0, 16, False, from_start=True) is None
     ta, tb = first_switch(member, path_from(0.0), 0.0, 1.0, 16, False)
     assert ta <= 0.6 < tb
+
+
+def test_first_switch_with_a_guess_skips_the_refinement_call():
+    """A guess of where the switch is (the ray step's q): the one pass samples the window of 16
+    points about it at the refined spacing, so that an exit within the window is bracketed to
+    that spacing by one call; a guess that misses (the exit is not in its window) costs the
+    refinement's call as before, with the same bracket; a guess does not hide an earlier exit."""
+    from casws.tracing.scan import first_switch
+
+    def counted(calls):
+        def member(p):
+            calls.append(len(p))
+            x = p[:, 0]
+            return ((x >= 0.2) & (x <= 0.6)) | ((x >= 0.8) & (x <= 0.9))
+        return member
+
+    def path_from(x0):
+        return lambda t: np.column_stack([x0 + np.asarray(t, float), np.zeros(np.size(t))])
+
+    fine = 0.7 / 16 / 64
+    for guess, n_calls in ((0.3, 1), (0.3 + 3 * fine, 1), (0.1, 2)):
+        calls = []
+        ta, tb = first_switch(counted(calls), path_from(0.3), 0.0, 0.7, 16, False, portions=(1.0,),
+                              from_start=True, guess=guess)
+        assert 0.3 + ta <= 0.6 < 0.3 + tb and tb - ta <= fine * (1 + 1e-9)
+        assert len(calls) == n_calls
+    # the exit at 0.6 comes before a guess at the second interval's end (0.9)
+    calls = []
+    ta, tb = first_switch(counted(calls), path_from(0.0), 0.0, 1.0, 16, False, guess=0.9, portions=(1.0,))
+    assert ta <= 0.6 < tb and tb - ta <= 1.0 / 16 / 64 * (1 + 1e-9)

@@ -76,9 +76,11 @@ class RayFollower(Follower):
             return mem.member(p[:, 0], p[:, 1])
 
         n = int(min(256, max(16, math.ceil(reach / max(0.5 * ctx.h, 1e-300)))))
-        # one batch: the exit sought is near q, at the ray's far end, past any first portion; u0
-        # itself (the first sample) must be a member
-        br = first_switch(member, path, 0.0, reach, n, False, portions=(1.0,), from_start=True)
+        # one batch: the exit sought is near q, at the ray's far end, past any first portion (and
+        # bracketed there to the refinement's spacing, as q is on the circle); u0 itself (the
+        # first sample) must be a member
+        br = first_switch(member, path, 0.0, reach, n, False, portions=(1.0,), from_start=True,
+                          guess=float(np.dot(q - u0, s)))
         if br is None:
             return None
         t_in, t_out = br
