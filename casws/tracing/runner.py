@@ -14,8 +14,10 @@ __all__ = ["Runner"]
 
 #: LFOPC's iteration cap per phase in a trace: a sub-problem it has not solved by then is placed
 #: by exact bisection instead (:mod:`.placement`), at a fraction of the cost of the solver's own
-#: cap (50,000), which 1% of the successful solves of random designs come near.
-LFOPC_MAX_ITER = 20000
+#: cap (50,000).  With phi in its scaled unit (:func:`casws.problems.orientation_scale`), of the
+#: 21,626 LFOPC runs of traces of 34 random designs by both methods (seed 1222) none that ran
+#: past 5,000 steps in a phase converged, and 772 ran to the former cap of 20,000.
+LFOPC_MAX_ITER = 5000
 
 
 class Runner:
