@@ -121,7 +121,8 @@ def orientation_scale(model) -> float:
     A unit step in x then moves the platform joints about L whether it is a step of the
     working point or of phi (4.2.8, for phi).  Never below 1: the joint-angle and
     orientation limits are in radians, and on designs whose platform is larger than the
-    legs' strokes a finer unit of phi made LFOPC slower, not faster."""
+    legs' strokes a finer unit of phi made LFOPC take more steps (though fewer of its runs
+    failed: scripts/BENCHMARKS.md)."""
     if not model.has_w:
         return 1.0
     arm = max(math.hypot(*leg.platform_xy) for leg in model.legs)
