@@ -44,8 +44,10 @@ __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_pro
            "encode", "decode", "decode_u", "decode_w", "model_constraints", "design_vector", "orientation_scale"]
 
 TWO_PI = 2.0 * np.pi
-#: Bounds of the orientation scale W (:func:`orientation_scale`).
-WSCALE_RANGE = (1.0, 32.0)
+#: Bounds of the orientation scale W (:func:`orientation_scale`).  Above 16 a step of LFOPC's
+#: (at most DELTA in x) turns phi by too much: seed 5551221 design 011's W of 28.6 made 627 of
+#: 2,138 chord sub-problems fail, none at 16 (scripts/BENCHMARKS.md).
+WSCALE_RANGE = (1.0, 16.0)
 
 
 class _Numbers:

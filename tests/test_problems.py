@@ -75,15 +75,15 @@ def test_length_scale(two, haug):
 
 
 def test_orientation_scale(two, haug, model_writer):
-    """W = L / (largest distance of a platform joint from P), within [1, 32]: Haug's platform
+    """W = L / (largest distance of a platform joint from P), within [1, 16]: Haug's platform
     (joints at distance 1, L = 0.634) keeps phi in radians; shrunk to joints at 0.05 it is
-    L / 0.05 = 12.7; at 1e-3, 32; the two-leg manipulator has no phi.  Encoding divides phi
+    L / 0.05 = 12.7; at 1e-3, 16; the two-leg manipulator has no phi.  Encoding divides phi
     by W and decoding multiplies, in the problems and the module functions alike."""
     from casws.problems import orientation_scale
     assert orientation_scale(two) == 1.0 and orientation_scale(haug) == 1.0
     text = (MODELS / "haug_standard.yaml").read_text()
     assert text.count("platform: {A: [-1, 0], B: [1, 0]}") == 1
-    for r, want in ((0.05, haug.length_scale / 0.05), (1e-3, 32.0)):
+    for r, want in ((0.05, haug.length_scale / 0.05), (1e-3, 16.0)):
         m = load_model(model_writer.text(text.replace("platform: {A: [-1, 0], B: [1, 0]}",
                                                       f"platform: {{A: [-{r}, 0], B: [{r}, 0]}}")))
         assert m.length_scale == pytest.approx(haug.length_scale, rel=EXACT)
