@@ -50,7 +50,6 @@ def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.
         return _guessed(member, path, ts, want, refine, from_start, guess)
     vals = np.zeros(0, bool)
     done = 0
-    seen = False                     # a sample that is not `want` came before
     hit = None
     for frac in portions:
         stop = min(n + 1, max(done + 1, int(math.ceil(frac * (n + 1)))))
@@ -58,19 +57,22 @@ def first_switch(member, path, t0, t1, n, want, refine=(64,), portions=(0.35, 1.
         if from_start and done == 0 and v[0] == want:
             return None
         vals = np.concatenate([vals, v])
-        for k in range(done, stop):
-            if vals[k] == want:
-                if seen:
-                    hit = k
-                    break
-            else:
-                seen = True
+        hit = _first_hit(vals, want)
         done = stop
         if hit is not None or done >= n + 1:
             break
     if hit is None:
         return None
     return _refined(member, path, ts[hit - 1], ts[hit], want, refine)
+
+
+def _first_hit(v, want):
+    """The index of the first sample that is ``want`` after one that is not, or None."""
+    other = np.flatnonzero(v != want)
+    if len(other) == 0:
+        return None
+    after = np.flatnonzero(v[other[0] + 1:] == want)
+    return int(other[0] + 1 + after[0]) if len(after) else None
 
 
 def _guessed(member, path, ts, want, refine, from_start, guess):
@@ -81,13 +83,9 @@ def _guessed(member, path, ts, want, refine, from_start, guess):
     v = member(path(t))
     if from_start and v[0] == want:
         return None
-    other = np.flatnonzero(v != want)
-    if len(other) == 0:
+    hit = _first_hit(v, want)
+    if hit is None:
         return None
-    after = np.flatnonzero(v[other[0] + 1:] == want)
-    if len(after) == 0:
-        return None
-    hit = other[0] + 1 + int(after[0])
     ta, tb = t[hit - 1], t[hit]
     return _refined(member, path, ta, tb, want, refine[1:] if refine and tb - ta <= 1.000001 * fine else refine)
 
