@@ -6,6 +6,7 @@ A key names a numeric leaf of the model file (the keys of ``casws.sweep``):
 * ``xi<k>.min``, ``zeta<k>.max``, ...: a joint limit that the model gives, named
   like its constraint (k is the leg's 1-based position in ``legs``);
 * ``phi.min``, ``phi.max``: the orientation limits;
+* ``kappa.min``: EPS of the singularity constraint;
 * ``base.<J>.x``, ``platform.<J>.y``, ...: a joint coordinate;
 * any numeric leaf by its path in the file: ``triangle.r1``, ``legs[0].max``,
   ``orientation[1]``, ``base.A[0]``.
@@ -40,8 +41,8 @@ __all__ = ["KEY_HINT", "Parameter", "Design", "resolve_key", "parse_value", "lea
 
 _SIDE = ("min", "max")
 _RAW_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-KEY_HINT = ("a leg limit (l1.max), a joint limit (xi1.min, zeta2.max), phi.min/phi.max, a joint coordinate "
-            "(base.A.x) or a numeric leaf by its path (triangle.r1, legs[0].max)")
+KEY_HINT = ("a leg limit (l1.max), a joint limit (xi1.min, zeta2.max), phi.min/phi.max, kappa.min, a joint "
+            "coordinate (base.A.x) or a numeric leaf by its path (triangle.r1, legs[0].max)")
 
 
 # ----------------------------------------------------------------- keys
@@ -99,6 +100,10 @@ def _alias_path(data, key, src):
                     raise ModelError(src, key, f"the model gives no {side} for this joint limit (nothing to vary)")
                 return ("joint_limits", j, side)
         raise ModelError(src, key, f"the model has no joint limit on leg {names[k - 1]!r} at the {at}")
+    if key == "kappa.min":
+        if not isinstance(data.get("singularity"), dict) or "min" not in data["singularity"]:
+            raise ModelError(src, key, "the model gives no singularity constraint (nothing to vary)")
+        return ("singularity", "min")
     if head == "phi" and side in _SIDE:
         if not isinstance(data.get("orientation"), list):
             raise ModelError(src, key, "the model gives no orientation limits (nothing to vary)")
@@ -197,9 +202,10 @@ class Parameter:
     path : tuple
         Its leaf in the model data (``("legs", 0, "max")``).
     kind : str
-        ``leg``, ``joint_limit``, ``orientation``, ``base``, ``platform`` or ``triangle``.
+        ``leg``, ``joint_limit``, ``orientation``, ``singularity``, ``base``, ``platform`` or
+        ``triangle``.
     unit : str
-        ``length`` or ``angle`` (radians).
+        ``length``, ``angle`` (radians) or ``index`` (dimensionless: ``kappa.min``).
     """
 
     key: str
@@ -216,12 +222,14 @@ def _kind(path, src, key):
         return "joint_limit", "angle"
     if head == "orientation" and len(path) == 2:
         return "orientation", "angle"
+    if head == "singularity" and path == ("singularity", "min"):
+        return "singularity", "index"
     if head in ("base", "platform") and len(path) == 3:
         return head, "length"
     if head == "triangle" and len(path) == 2 and path[1] in ("r1", "r2", "r3", "mu"):
         return "triangle", "angle" if path[1] == "mu" else "length"
-    raise ModelError(src, key, "is not a design quantity (a leg or joint limit, an orientation limit, a joint "
-                               "coordinate or a triangle side or angle)")
+    raise ModelError(src, key, "is not a design quantity (a leg or joint limit, an orientation limit, the "
+                               "singularity threshold kappa.min, a joint coordinate or a triangle side or angle)")
 
 
 class Design:
@@ -364,6 +372,7 @@ class Design:
         lo, hi = list(g.leg_min), list(g.leg_max)
         limits = [list(t) for t in g.limits]
         orient = None if g.orientation is None else list(g.orientation)
+        kappa = g.singularity
         tri = {}
         for k, p in enumerate(self.params):
             t, path = theta[k], p.path
@@ -373,6 +382,8 @@ class Design:
                 limits[path[1]][_SIDE.index(path[2])] = t
             elif p.kind == "orientation":
                 orient[path[1]] = t
+            elif p.kind == "singularity":
+                kappa = t
             elif p.kind == "base":
                 for i, leg in enumerate(model.legs):
                     if leg.base == path[1]:
@@ -388,7 +399,7 @@ class Design:
                         triangle_vertices(r1, r3, mu, t.get("working_point", "centroid")).items()}
         return Geometry(platform={n: tuple(v) for n, v in platform.items()}, leg_base=tuple(map(tuple, base)),
                         leg_min=tuple(lo), leg_max=tuple(hi), limits=tuple(map(tuple, limits)),
-                        orientation=None if orient is None else tuple(orient))
+                        orientation=None if orient is None else tuple(orient), singularity=kappa)
 
     def validity(self, theta) -> list:
         """The conditions of a valid model that the parameters can break, as ``(name, expr)``
@@ -425,6 +436,8 @@ class Design:
                                 num(("joint_limits", j, "max")) - num(("joint_limits", j, "min")) - eps))
             elif head[0] == "orientation":
                 out.append(("orientation: min < max", num(("orientation", 1)) - num(("orientation", 0)) - eps))
+            elif head[0] == "singularity":
+                out.append(("singularity.min >= 0", num(("singularity", "min"))))
             elif head[0] == "triangle":
                 r1, r3, mu = (num(("triangle", n)) for n in ("r1", "r3", "mu"))
                 scale = parse_number(self.data["triangle"]["r1"])

@@ -36,7 +36,7 @@ def grid_gradient(design, n=400, rel_step=1e-2, keys=None, workspace="maximal", 
     out = {}
     for key in keys:
         k = design.keys.index(key)
-        unit = 1.0 if design.params[k].unit == "angle" else design.model.length_scale
+        unit = design.model.length_scale if design.params[k].unit == "length" else 1.0
         h = rel_step * max(abs(design.theta[k]), unit)
         area = []
         for sign in (1.0, -1.0):

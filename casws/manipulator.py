@@ -10,6 +10,8 @@ stable constraint names used everywhere later:
   radians, angles in (-pi, pi] with the sign rule (3.12)/(3.14); the number
   is the leg's position in ``legs`` (1-based).  Leg interference (3.18)-(3.20)
   and singularity avoidance (3.21) are written as such joint limits;
+* the Type II singularity index ``kappa.min`` (:class:`Singularity`): |kappa| >= EPS, or
+  kappa >= EPS / -kappa >= EPS in one aspect, kappa dimensionless (:meth:`Manipulator.kappa_expr`);
 * orientation limits ``phi.min``, ``phi.max`` (2.3).
 
 Generalized coordinates q = [u; v; w] (2.5): u = (x, y) of the working point,
@@ -28,7 +30,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-__all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "triangle_vertices", "triangle_bc"]
+__all__ = ["Leg", "JointLimit", "Singularity", "Geometry", "Manipulator", "triangle_vertices", "triangle_bc",
+           "can_be_singular"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,7 @@ class Geometry:
     leg_max: tuple
     limits: tuple           # per joint limit, (min, max); None for an open side
     orientation: tuple | None
+    singularity: object = None     # EPS of the singularity constraint, or None without one
 
 
 @dataclass(frozen=True)
@@ -79,6 +83,28 @@ class JointLimit:
         """Angle name, e.g. ``xi1`` or ``zeta3``."""
         return ("xi" if self.at == "platform" else "zeta") + str(self.leg_index + 1)
 
+
+@dataclass(frozen=True)
+class Singularity:
+    """The Type II singularity constraint ``kappa.min`` (Appendix A, (A.6)-(A.8)).
+
+    ``sign`` None: |kappa| >= ``min`` (both aspects, the band about the singular curves
+    removed); ``"positive"``: kappa >= ``min``; ``"negative"``: -kappa >= ``min`` (one aspect).
+    """
+
+    min: float
+    sign: str | None = None
+
+    @property
+    def factor(self) -> int:
+        """+1 or -1: the aspect's sign (0 for both aspects)."""
+        return {"positive": 1, "negative": -1}.get(self.sign, 0)
+
+
+def can_be_singular(n_legs: int, has_w: bool) -> bool:
+    """Whether kappa is defined: a square matrix, three legs with an orientation coordinate or
+    two without (the two-leg manipulator)."""
+    return n_legs == (3 if has_w else 2)
 
 
 def triangle_vertices(r1, r3, mu, working_point="centroid"):
@@ -144,7 +170,7 @@ class Manipulator:
     """
 
     def __init__(self, *, name, description, source, base, platform, legs, joint_limits, orientation, has_w,
-                 parameters=None):
+                 parameters=None, singularity=None):
         self.name = name
         self.description = description
         self.source = source
@@ -155,14 +181,22 @@ class Manipulator:
         self.orientation = orientation
         self.has_w = bool(has_w)
         self.parameters = parameters
+        self.singularity = singularity
+        if singularity is not None and not can_be_singular(len(self.legs), self.has_w):
+            raise ValueError(f"{name}: kappa needs three legs and an orientation coordinate, or two legs without")
         self._frozen = True
+
+    _FIELDS = ("name", "description", "source", "base", "platform", "legs", "joint_limits", "orientation", "has_w",
+               "parameters", "singularity")
+
+    def replace(self, **changes) -> "Manipulator":
+        """A copy with some fields changed (every field, the families a later change adds too)."""
+        return Manipulator(**{**{k: getattr(self, k) for k in self._FIELDS}, **changes})
 
     def with_parameters(self, parameters) -> "Manipulator":
         """The same model whose graphs also take the design parameters theta of ``parameters``
         (a :class:`casws.design.Design`: ``n``, ``keys`` and ``geometry(model, theta)``)."""
-        return Manipulator(name=self.name, description=self.description, source=self.source, base=self.base,
-                           platform=self.platform, legs=self.legs, joint_limits=self.joint_limits,
-                           orientation=self.orientation, has_w=self.has_w, parameters=parameters)
+        return self.replace(parameters=parameters)
 
     def __setattr__(self, key, value):
         if getattr(self, "_frozen", False):
@@ -222,6 +256,8 @@ class Manipulator:
             # both ends of the arc, the open side of a one-sided limit too (the end of (-pi, pi]):
             # see margin_expr
             out += [(f"{jl.angle}.min", "angle"), (f"{jl.angle}.max", "angle")]
+        if self.singularity is not None:
+            out.append(("kappa.min", "index"))        # dimensionless; before phi.*, which stay last
         if self.orientation:
             out += [("phi.min", "angle"), ("phi.max", "angle")]
         return out
@@ -235,7 +271,8 @@ class Manipulator:
     def _geometry(self) -> Geometry:
         return Geometry(platform=dict(self.platform), leg_base=tuple(leg.base_xy for leg in self.legs),
                         leg_min=tuple(leg.min for leg in self.legs), leg_max=tuple(leg.max for leg in self.legs),
-                        limits=tuple((jl.min, jl.max) for jl in self.joint_limits), orientation=self.orientation)
+                        limits=tuple((jl.min, jl.max) for jl in self.joint_limits), orientation=self.orientation,
+                        singularity=None if self.singularity is None else self.singularity.min)
 
     def geometry(self, theta=None) -> Geometry:
         """The numbers of the graphs; with ``theta`` (an SX of the design parameters) the varied
@@ -322,9 +359,37 @@ class Manipulator:
                 n_mid = ca.vertcat(cm * n[0] - sm * n[1], sm * n[0] + cm * n[1])      # n turned by mid
                 ang = _signed_angle(n_mid, legs[jl.leg_index])
                 out += [ang + half, half - ang]
+        if self.singularity is not None:
+            kappa = self.kappa_expr(u, w, theta)
+            k = self.singularity.factor
+            out.append((ca.fabs(kappa) if k == 0 else k * kappa) - geo.singularity)
         if self.orientation:                      # (2.3)
             out += [w[0] - geo.orientation[0], geo.orientation[1] - w[0]]
         return ca.vertcat(*out)
+
+    def kappa_expr(self, u, w, theta=None):
+        """The Type II singularity index kappa (dimensionless), zero exactly where det A = 0 (A.3)-(A.4).
+
+        Row i (legs in model order) is ``[u_i^T, ((R p_i) x u_i) / rho]``: u_i the unit vector
+        of leg i from its base joint to its platform joint, R p_i the platform joint relative
+        to P, rho = max_i |p_i|.  kappa has the sign of ``det [e_i^T, (R p_i) x e_i]`` (e_i the
+        leg vector), which is -det A: A's rows are -[e_i^T, (R p_i) x e_i] by (A.3), since
+        dPhi_i/du = -2 e_i and dPhi_i/dphi = -2 (R p_i) x e_i.  Without an orientation
+        coordinate (two legs), ``kappa = det [u_1^T; u_2^T]``.
+        """
+        legs = self.leg_vectors_expr(u, w, theta)
+        units = [d / ca.norm_2(d) for d in legs]
+        if not self.has_w:
+            return _cross(units[0], units[1])
+        geo = self.geometry(theta)
+        R = self._rot(w)
+        pts = [_vec(geo.platform[leg.platform]) for leg in self.legs]
+        norms = [ca.norm_2(p) for p in pts]
+        rho = norms[0]
+        for n in norms[1:]:
+            rho = ca.fmax(rho, n)
+        rows = [ca.horzcat(e[0], e[1], _cross(R @ p, e) / rho) for e, p in zip(units, pts)]
+        return ca.det(ca.vertcat(*rows))
 
     def jacobian_expr(self, u, v, w):
         """The partition Phi_q = [A | B] of (A.2)-(A.4).
@@ -394,6 +459,8 @@ class Manipulator:
             "angles": F("angles", [u, w], [xi, zeta], ["u", "w"], ["xi", "zeta"]),
             "jacobian": F("jacobian", [u, v, w], [a, b], ["u", "v", "w"], ["A", "B"]),
             "det_A": F("det_A", [u, w], [self.det_a_expr(u, w)], ["u", "w"], ["det_A"]),
+            **({} if not can_be_singular(len(self.legs), self.has_w) else
+               {"kappa": F("kappa", [u, w], [self.kappa_expr(u, w)], ["u", "w"], ["kappa"])}),
             "collinearity": F("collinearity", [u, w], [self.collinearity_expr(u, w)], ["u", "w"], ["ab"]),
             "joints": F("joints", [u, w], [ca.horzcat(*pts.values())], ["u", "w"], ["pts"]),
         }
@@ -418,8 +485,11 @@ class Manipulator:
         legs = self.legs_at(x, y, phi)
         margins = self.margins_at(x, y, phi)
         feasible = all(m >= -tol for m in margins.values())
-        return {"legs": {leg.name: float(v) for leg, v in zip(self.legs, legs)},
-                "constraints": margins, "feasible": bool(feasible), "det_A": self.det_a_at(x, y, phi)}
+        out = {"legs": {leg.name: float(v) for leg, v in zip(self.legs, legs)},
+               "constraints": margins, "feasible": bool(feasible), "det_A": self.det_a_at(x, y, phi)}
+        if "kappa" in self.functions:
+            out["kappa"] = float(self.functions["kappa"](*self._uw(x, y, phi)))
+        return out
 
     def summary(self) -> str:
         """A human-readable summary of the model."""
@@ -440,6 +510,10 @@ class Manipulator:
             lo = "-180" if jl.min is None else f"{math.degrees(jl.min):.6g}"
             hi = "180" if jl.max is None else f"{math.degrees(jl.max):.6g}"
             lines.append(f"  {jl.angle} ({jl.leg} at {jl.at}): [{lo}, {hi}] deg")
+        if self.singularity is not None:
+            sg = self.singularity
+            what = {"positive": "kappa", "negative": "-kappa"}.get(sg.sign, "|kappa|")
+            lines.append(f"singularity: {what} >= {sg.min:.6g}" + (" (one aspect)" if sg.sign else " (both aspects)"))
         if self.orientation:
             lines.append(f"orientation: [{math.degrees(self.orientation[0]):.6g}, "
                          f"{math.degrees(self.orientation[1]):.6g}] deg")

@@ -12,7 +12,10 @@ sign in phi only at the roots of one equation
   N_U (3.9) turned by e), i.e. ``cross(R(phi) R(e) e_y, d_i) = 0``;
 * passive joint angle at the base (3.13)/(3.14), (3.16): likewise with the
   fixed base normal G_U = e_y (3.10): ``cross(R(e) e_y, d_i) = 0``;
-* orientation limits (2.3): the ends of the phi window.
+* orientation limits (2.3): the ends of the phi window;
+* the singularity constraint ``kappa.min``: a trigonometric polynomial of degree 4 in
+  phi (degree 2 for a threshold of 0), whose up to 8 roots :mod:`casws.singularity`
+  finds exactly (companion eigenvalues of its polynomial in tan(phi / 2)).
 
 Between two consecutive roots no constraint changes sign, so testing every
 root and every midpoint between consecutive roots decides whether some phi
@@ -32,7 +35,8 @@ r (``|grad_u |d_i|| = 1``), a joint-angle arc by ``asin(r / l_i^min)`` (a
 member has ``|d_i| >= l_i^min``, and moving its working point by r turns
 ``d_i`` by at most that), dropped where ``r >= l_i^min``.  ``slack = -r``
 narrows them so that a point passes only if *every* point within r of it is a
-member: leg limits by r, arcs by ``asin(r / (l_i^min + r))``.  Orientation
+member: leg limits by r, arcs by ``asin(r / (l_i^min + r))``.  The singularity
+threshold moves by r times a Lipschitz bound of kappa (:mod:`casws.singularity`).  Orientation
 limits do not depend on the working point and are never changed.  These are
 the certificates of the classification (:mod:`casws.tracing.classify`): a
 cell of half-diagonal r is wholly outside when its centre fails the widened
@@ -45,10 +49,12 @@ widened or narrowed constraints at the same phi.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+
+from .singularity import KappaFamily
 
 __all__ = ["TOL", "Membership", "class_window", "default_bbox", "length_scale", "tolerance_scale"]
 
@@ -155,6 +161,7 @@ class _Limits:
     hi2: np.ndarray         # (k,) squared leg maxima
     ring_lo: np.ndarray     # (k,) lo - |p_i|: the necessary condition on |P - b_i|
     ring_hi: np.ndarray     # (k,) hi + |p_i|
+    kappa: float | None = None      # threshold of the singularity test (casws.singularity), None: none
 
 
 class Membership:
@@ -191,6 +198,7 @@ class Membership:
             hi = math.pi if jl.max is None else float(jl.max)
             arcs.append((jl.leg_index, jl.at == "platform", lo, hi))
         self._arcs = arcs
+        self.kappa = KappaFamily.of(model)
         lo_w, hi_w = self.window
         self.periodic = hi_w - lo_w >= _TWO_PI - 1e-15
         self._cache = {}
@@ -236,7 +244,8 @@ class Membership:
                       arc_u=np.array([np.cos(alo), np.sin(alo), np.cos(alo + aw), np.sin(alo + aw)]).reshape(4, -1),
                       arc_small=aw <= math.pi,
                       W=self._equations(lo, hi, leg, xi, alo, aw), lo2=np.where(lo > 0, lo, 0.0) ** 2,
-                      hi2=hi ** 2, ring_lo=lo - self.pn, ring_hi=hi + self.pn)
+                      hi2=hi ** 2, ring_lo=lo - self.pn, ring_hi=hi + self.pn,
+                      kappa=None if self.kappa is None else self.kappa.threshold(key, self.tol))
         if len(self._cache) < 64:
             self._cache[key] = out
         return out
@@ -312,9 +321,22 @@ class Membership:
         if self.quantifier == "fixed" or not self.model.has_w:
             phi = np.full((len(x), 1), self.window[0] if self.model.has_w else 0.0)
             return self.feasible(x[:, None], y[:, None], phi, lim)[:, 0]
+        every = self.quantifier == "every"
+        if lim.kappa is not None:
+            # the singularity test's roots cost most (casws.singularity): first decide without it,
+            # which settles every point that fails (some phi: none passes; every phi: one fails)
+            rest = replace(lim, kappa=None)
+            ok = self.feasible(x[:, None], y[:, None], self.candidates(x, y, rest), rest)
+            out = ok.all(axis=1) if every else ok.any(axis=1)
+            sel = np.flatnonzero(out)
+            if sel.size:
+                x, y = x[sel], y[sel]
+                ok = self.feasible(x[:, None], y[:, None], self.candidates(x, y, lim), lim)
+                out[sel] = ok.all(axis=1) if every else ok.any(axis=1)
+            return out
         cand = self.candidates(x, y, lim)
         ok = self.feasible(x[:, None], y[:, None], cand, lim)
-        return ok.all(axis=1) if self.quantifier == "every" else ok.any(axis=1)
+        return ok.all(axis=1) if every else ok.any(axis=1)
 
     def candidates(self, x, y, lim, ends=False) -> np.ndarray:
         """One phi inside every interval between consecutive roots (and window ends), sorted,
@@ -338,14 +360,19 @@ class Membership:
         else:
             start, length = self.window[0], self.window[1] - self.window[0]
         alpha = np.arctan2(b, a) - start
-        t = np.empty((len(x), 2 * k + 2))
-        tt = t[:, :2 * k]
+        # the singularity test's roots (casws.singularity): up to 8 more per point
+        extra = None if lim.kappa is None or not self.model.has_w else self.kappa.roots(x, y, lim.kappa)
+        ne = 0 if extra is None else extra.shape[1]
+        t = np.empty((len(x), 2 * k + ne + 2))
+        tt = t[:, :2 * k + ne]
         np.add(alpha, beta, out=t[:, :k])
         np.subtract(alpha, beta, out=t[:, k:2 * k])
+        if ne:
+            np.subtract(extra, start, out=t[:, 2 * k:2 * k + ne])
         np.mod(tt, _TWO_PI, out=tt)
         np.fmin(tt, length, out=tt)                 # outside the window, or no root (NaN): onto the end
-        t[:, 2 * k] = 0.0
-        t[:, 2 * k + 1] = length
+        t[:, 2 * k + ne] = 0.0
+        t[:, 2 * k + ne + 1] = length
         t.sort(axis=1)
         mids = 0.5 * (t[:, 1:] + t[:, :-1]) + start
         return (mids, t + start) if ends else mids
@@ -373,6 +400,8 @@ class Membership:
         dy = (Y[..., None] - self.bxy[:, 1]) + (s * px + c * py)
         sq = dx * dx + dy * dy
         ok = ((sq <= lim.hi2) & (sq >= lim.lo2)).all(axis=-1)
+        if lim.kappa is not None:
+            ok &= self.kappa.holds(dx, dy, c, s, lim.kappa)
         if len(lim.arc_leg) == 0:
             return ok
         legs = lim.arc_leg
@@ -448,6 +477,9 @@ class Membership:
                 ang = np.arctan2(-x, y)                              # zeta (3.13)-(3.14)
             ang = np.mod(ang - mid + math.pi, _TWO_PI) - math.pi
             out += [ang + half, half - ang]                         # (3.15)/(3.16)
+        if self.kappa is not None:
+            kap = self.kappa.kappa(np.stack(dx, axis=-1), np.stack(dy, axis=-1), c[..., None], s[..., None])
+            out.append(self.kappa.margin(kap))
         if model.orientation is not None and model.has_w:
             out += [PHI - model.orientation[0], model.orientation[1] - PHI]    # (2.3)
         return out

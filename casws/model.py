@@ -22,22 +22,26 @@ import warnings
 from .errors import ArgumentParser, ModelError, cli_error, one_line_warnings, protect_negative_values
 from .expr import ExprError, parse_number
 from .fileio import MODEL_BYTES, load_yaml
-from .manipulator import Geometry, JointLimit, Leg, Manipulator, triangle_bc, triangle_vertices
+from .manipulator import (Geometry, JointLimit, Leg, Manipulator, Singularity, can_be_singular, triangle_bc,
+                          triangle_vertices)
 
 __all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
            "triangle_vertices", "triangle_bc", "main"]
 
-TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation"}
+TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation",
+            "singularity"}
 LEG_KEYS = {"name", "base", "platform", "min", "max"}
 LIMIT_KEYS = {"leg", "at", "min", "max"}
 TRIANGLE_KEYS = {"r1", "r2", "r3", "mu", "working_point"}
 TRIANGLE_WP = ("centroid", "A", "B", "C")
+SINGULARITY_KEYS = {"min", "sign"}
+SINGULARITY_SIGNS = ("positive", "negative")
 NAME_RE = re.compile(r"^[A-Za-z0-9-]+$")
 JOINT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 # Leg names prefix the constraint names "<leg>.min"/"<leg>.max"; these would collide with
-# the joint angle constraints xi<i>.*, zeta<i>.*, the orientation limits phi.* and the
-# NLP rows ray.*, chord.*.
-RESERVED_LEG_RE = re.compile(r"^(?:(?:xi|zeta)[0-9]+|phi|ray|chord)$")
+# the joint angle constraints xi<i>.*, zeta<i>.*, the orientation limits phi.*, the singularity
+# constraint kappa.min and the NLP rows ray.*, chord.*.
+RESERVED_LEG_RE = re.compile(r"^(?:(?:xi|zeta)[0-9]+|phi|kappa|ray|chord)$")
 # r2 of a triangle is only a check of the vertices built from r1, r3, mu.
 TRIANGLE_WARN, TRIANGLE_REJECT = 1e-3, 1e-2
 
@@ -140,8 +144,10 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     has_w = any(math.hypot(*platform[leg.platform]) > 1e-12 * scale_len for leg in legs)
     limits = _joint_limits(src, data.get("joint_limits", []), legs, has_w)
     orientation = _orientation(src, data.get("orientation"), has_w)
+    singularity = _singularity(src, data.get("singularity"), len(legs), has_w)
     return Manipulator(name=name, description=desc, source=src, base=base, platform=platform,
-                       legs=tuple(legs), joint_limits=tuple(limits), orientation=orientation, has_w=has_w)
+                       legs=tuple(legs), joint_limits=tuple(limits), orientation=orientation, has_w=has_w,
+                       singularity=singularity)
 
 
 def _name_and_description(src, data):
@@ -250,6 +256,27 @@ def _orientation(src, o, has_w):
     return (lo, hi)
 
 
+def _singularity(src, value, n_legs, has_w):
+    """The :class:`Singularity` of ``singularity: {min: EPS[, sign: positive|negative]}`` (None:
+    none), which only a model whose kappa is a square determinant has."""
+    if value is None:
+        return None
+    key = "singularity"
+    _mapping(src, key, value, SINGULARITY_KEYS, required=("min",))
+    if not can_be_singular(n_legs, has_w):
+        what = "an orientation coordinate" if has_w else "no orientation coordinate"
+        need = "three legs" if has_w else "two legs"
+        raise ModelError(src, key, f"kappa is a square determinant only with {need} on a model with {what}; "
+                                   f"this one has {n_legs} legs")
+    eps = _num(src, f"{key}.min", value["min"])
+    if eps < 0:
+        raise ModelError(src, f"{key}.min", f"must be a number >= 0, got {value['min']!r}")
+    sign = value.get("sign")
+    if sign is not None and sign not in SINGULARITY_SIGNS:
+        raise ModelError(src, f"{key}.sign", f"must be one of {', '.join(SINGULARITY_SIGNS)}, got {sign!r}")
+    return Singularity(min=eps, sign=sign)
+
+
 # ------------------------------------------------------------------ command line
 def main(argv=None) -> int:
     with one_line_warnings():
@@ -261,7 +288,7 @@ def _main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m casws.model", description="Inspect a casws manipulator model.")
     ap.add_argument("model", help="model YAML file")
     ap.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"),
-                    help="print legs, margins, feasibility and det A at this pose as JSON "
+                    help="print legs, margins, feasibility, det A and kappa at this pose as JSON "
                          "(PHI in radians, or with a trailing 'deg'; ignored without orientation)")
     args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 3}))
     try:

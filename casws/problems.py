@@ -55,7 +55,8 @@ class _Numbers:
     one vector, in a fixed order: platform joints (x, y; :meth:`platform_order`), leg base
     joints (x, y), leg minima,
     leg maxima, both sides of each joint limit (an open side as -pi or pi, the value
-    :meth:`~casws.manipulator.Manipulator.margin_expr` gives it), the orientation limits.  The hook
+    :meth:`~casws.manipulator.Manipulator.margin_expr` gives it), EPS of the singularity
+    constraint, the orientation limits.  The hook
     ``geometry(model, theta)`` of :meth:`casws.manipulator.Manipulator.with_parameters`."""
 
     def __init__(self, model):
@@ -75,6 +76,9 @@ class _Numbers:
                 keys.append(f"{jl.angle}.{side}")
                 vals.append(open_end if v is None else v)      # an open side is the end of (-pi, pi] there
 
+        if g.singularity is not None:
+            keys.append("kappa.min")
+            vals.append(g.singularity)
         if g.orientation is not None:
             keys += ["phi.min", "phi.max"]
             vals += list(g.orientation)
@@ -100,9 +104,10 @@ class _Numbers:
         base = tuple((take(), take()) for _ in g.leg_base)
         lo, hi = tuple(take() for _ in g.leg_min), tuple(take() for _ in g.leg_max)
         limits = tuple((take(), take()) for _ in g.limits)
+        kappa = None if g.singularity is None else take()
         orient = None if g.orientation is None else (take(), take())
         return Geometry(platform=platform, leg_base=base, leg_min=lo, leg_max=hi, limits=limits,
-                        orientation=orient)
+                        orientation=orient, singularity=kappa)
 
 
 @lru_cache(maxsize=None)
@@ -392,9 +397,11 @@ def bifurcation_family(model, fixed_w: bool = False) -> Problem:
     """Every bifurcation least squares of a model as one problem: the active set and the
     collinear leg are parameters.
 
-    ``f = sum_k a_k g_k^2 + sum_j c_j (a_j . b_j / L^2)^2`` with weights
-    ``a`` (parameter ``active``, one per constraint of the model) and ``c``
-    (parameter ``collinear``, one per leg) in {0, 1}: with the weights of
+    ``f = sum_k a_k g_k^2 + sum_j c_j (a_j . b_j / L^2)^2 + sum_k e_k (dg_k/dphi)^2`` with
+    weights ``a`` (parameter ``active``, one per constraint of the model), ``c`` (parameter
+    ``collinear``, one per leg) and, where phi is a variable, ``e`` (``envelope``, one per
+    constraint: (3.23)'s condition for a lone constraint that is not a leg's) in {0, 1}: with the
+    weights of
     :func:`bifurcation_weights` it is (3.22) or (3.23) exactly as
     :func:`bifurcation_problem` builds them, but one problem serves every
     active set, so that a solver builds one kernel for all the bifurcation
@@ -405,28 +412,43 @@ def bifurcation_family(model, fixed_w: bool = False) -> Problem:
     z, u, w, index, wpar = _vars(model, fixed_w)
     g, names, _ = model_constraints(model, u, w, fixed_w)
     m, nl = len(names), len(model.legs)
-    p = ca.SX.sym("p", m + nl)
+    free = "w" in index
+    p = ca.SX.sym("p", m + nl + (m if free else 0))
     gm, theta, Ls, _ = _design(model)
     ab = gm.collinearity_expr(u, w, theta) / Ls ** 2
-    f = ca.dot(p[:m], g ** 2) + ca.dot(p[m:], ab ** 2)          # (3.22), (3.23)
+    f = ca.dot(p[:m], g ** 2) + ca.dot(p[m:m + nl], ab ** 2)          # (3.22), (3.23)
     pindex = {"active": slice(0, m), "collinear": slice(m, m + nl)}
-    p, pindex, pdefault = _with_w(p, pindex, {"active": np.zeros(m), "collinear": np.zeros(nl)}, wpar)
+    pdefault = {"active": np.zeros(m), "collinear": np.zeros(nl)}
+    if free:
+        # (3.23) for any lone constraint k: the envelope condition dg_k/dphi = 0 (for a leg it is
+        # the collinearity above, a_i . b_i = -(1/2) d|d_i|^2/dphi); a joint limit's or kappa's corner
+        gw = ca.jacobian(g, z)[:, index["w"].start] / _design(model)[3][-1]     # d/dphi = d/dz_w / W
+        f = f + ca.dot(p[m + nl:], gw ** 2)
+        pindex["envelope"] = slice(m + nl, 2 * m + nl)
+        pdefault["envelope"] = np.zeros(m)
+    p, pindex, pdefault = _with_w(p, pindex, pdefault, wpar)
     return _problem(model, "bifurcation", z, p, f, [], index, pindex, pdefault,
                     {"family": True, "names": names, "fixed_w": bool(wpar.numel())})
 
 
-def bifurcation_weights(model, active, collinear: str | None = None) -> dict:
-    """The parameters of :func:`bifurcation_family` for one active set (``pack(**weights)``)."""
+def bifurcation_weights(model, active, collinear: str | None = None, envelope: str | None = None,
+                        names=None) -> dict:
+    """The parameters of :func:`bifurcation_family` for one active set (``pack(**weights)``):
+    ``collinear`` a leg, ``envelope`` a constraint whose envelope condition dg/dphi = 0 holds
+    (phi free); ``names`` the family's constraints (default the model's)."""
     if isinstance(active, str):
         active = (active,)
-    names, legs = model.constraint_names, [leg.name for leg in model.legs]
-    unknown = [n for n in active if n not in names]
+    names, legs = tuple(model.constraint_names if names is None else names), [leg.name for leg in model.legs]
+    unknown = [n for n in active if n not in names] + ([envelope] if envelope and envelope not in names else [])
     if unknown:
         raise KeyError(f"unknown constraint(s) {unknown}; known: {', '.join(names)}")
     if collinear is not None and collinear not in legs:
         raise KeyError(f"unknown leg {collinear!r}; known: {', '.join(legs)}")
-    return {"active": np.array([1.0 if n in active else 0.0 for n in names]),
-            "collinear": np.array([1.0 if leg == collinear else 0.0 for leg in legs])}
+    out = {"active": np.array([1.0 if n in active else 0.0 for n in names]),
+           "collinear": np.array([1.0 if leg == collinear else 0.0 for leg in legs])}
+    if envelope is not None:
+        out["envelope"] = np.array([1.0 if n == envelope else 0.0 for n in names])
+    return out
 
 
 @lru_cache(maxsize=None)

@@ -159,9 +159,7 @@ def inclusive_model(model: Manipulator, phi_range):
         lo, hi = max(lo, model.orientation[0]), min(hi, model.orientation[1])
     if not lo < hi:
         return None
-    return Manipulator(name=model.name, description=model.description, source=model.source,
-                       base=model.base, platform=model.platform, legs=model.legs,
-                       joint_limits=model.joint_limits, orientation=(lo, hi), has_w=True)
+    return model.replace(orientation=(lo, hi))
 
 
 def dextrous_empty(model):

@@ -105,15 +105,22 @@ def test_two_leg_membership_is_the_intersection_of_annuli():
 def test_slack_certificates(workspace, phi, rng):
     """A centre that fails the test widened by r has no member within r; one that passes the test
     narrowed by r has only members within r (300 points of the disc each)."""
-    gen = np.random.default_rng(1)
+    assert check_certificates(_models(), workspace, phi, rng, np.random.default_rng(1), 400, (20, 200)) > 500
+
+
+def check_certificates(models, workspace, phi, rng, gen, n, fractions) -> int:
+    """Assert the slack certificates on ``n`` random centres of each model's reach box, for disc radii
+    of the box's size over ``fractions``: a centre whose widened test (slack r) fails has no member in
+    the disc of radius r about it, one whose narrowed test passes has no non-member there (300 points
+    of each disc).  Returns how many centres either test decided."""
     checked = 0
-    for model in _models():
+    for model in models:
         mem = Membership(model, workspace, phi, rng)
         b = default_bbox(model)
         D = max(b[1] - b[0], b[3] - b[2])
-        C = np.column_stack([gen.uniform(b[0], b[1], 400), gen.uniform(b[2], b[3], 400)])
+        C = np.column_stack([gen.uniform(b[0], b[1], n), gen.uniform(b[2], b[3], n)])
         ang, rad = gen.uniform(0, 2 * np.pi, 300), np.sqrt(gen.uniform(0, 1, 300))
-        for r in (D / 20, D / 200):
+        for r in (D / f for f in fractions):
             disc = r * rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
             out = ~mem.member(C[:, 0], C[:, 1], slack=r)
             inn = mem.member(C[:, 0], C[:, 1], slack=-r)
@@ -125,7 +132,7 @@ def test_slack_certificates(workspace, phi, rng):
             assert bad_out.size == 0, (model.name, r, C[bad_out])
             assert bad_inn.size == 0, (model.name, r, C[bad_inn])
             checked += ks.size
-    assert checked > 500
+    return checked
 
 
 def test_one_sided_limit_is_an_arc_up_to_the_cut():

@@ -822,9 +822,11 @@ def run_pose(capsys, path, *pose):
 
 def test_pose_json_haug_bifurcation_point(capsys):
     """(1, sqrt 3, 0) is the (111) bifurcation point of haug_standard: A = (0, sqrt 3), B = (2, sqrt 3),
-    legs (2, 2, sqrt 3), every l*.max margin 0; xi = zeta = (-30deg, +30deg, 0); det A = 4 (A.6) = -12."""
+    legs (2, 2, sqrt 3), every l*.max margin 0; xi = zeta = (-30deg, +30deg, 0); det A = 4 (A.6) = -12;
+    kappa = -det A / (rho prod l) = 12 / (1 x 2 x 2 x sqrt 3) = sqrt 3."""
     rep = run_pose(capsys, MODELS / "haug_standard.yaml", 1, "sqrt(3)", 0)
-    assert set(rep) == {"legs", "constraints", "feasible", "det_A"}
+    assert set(rep) == {"legs", "constraints", "feasible", "det_A", "kappa"}
+    assert rep["kappa"] == pytest.approx(math.sqrt(3), rel=1e-12)
     m = load("haug_standard")
     assert list(rep["legs"]) == ["l1", "l2", "l3"]
     assert list(rep["constraints"]) == list(m.constraint_names)

@@ -25,9 +25,12 @@ __all__ = ["insert_bifurcations", "label"]
 
 
 def label(model, active) -> str:
-    """The (X1X2X3) label of 4.2.5: 0 at a minimum length, 1 at a maximum, - otherwise."""
-    return "(" + "".join("1" if f"{leg.name}.max" in active else "0" if f"{leg.name}.min" in active else "-"
+    """The (X1X2X3) label of 4.2.5: 0 at a minimum length, 1 at a maximum, - otherwise; the
+    other active constraints follow by name (``(1-0)+kappa.min``)."""
+    legs = {f"{leg.name}.{side}" for leg in model.legs for side in ("min", "max")}
+    code = "(" + "".join("1" if f"{leg.name}.max" in active else "0" if f"{leg.name}.min" in active else "-"
                          for leg in model.legs) + ")"
+    return code + "".join(f"+{n}" for n in sorted(active) if n not in legs)
 
 
 def insert_bifurcations(ctx, pts, closed=True) -> list:
@@ -51,18 +54,23 @@ def insert_bifurcations(ctx, pts, closed=True) -> list:
 
 
 def _candidates(ctx, a, b):
-    """(constraint names, collinear leg) of every least squares to try between a and b."""
+    """(constraint names, collinear leg, envelope constraint) of every least squares to try
+    between a and b."""
     dof = 2 + (1 if ctx.has_w and not ctx.spec.fixed else 0)
     union = tuple(sorted(set(a.active) | set(b.active)))
     legs = [leg.name for leg in ctx.model.legs]
     if len(union) >= dof:
-        return [(c, None) for c in combinations(union, dof)]
+        return [(c, None, None) for c in combinations(union, dof)]
     if len(union) == dof - 1 and dof == 3:
-        # (3.23): two active constraints and a leg collinear with P; the collinear leg is the
-        # one whose limit is alone on one side of the corner.
-        lone = [x[0].split(".")[0] for x in (a.active, b.active) if len(x) == 1]
-        others = [c.split(".")[0] for c in union]
-        return [(union, leg) for leg in dict.fromkeys(lone + others) if leg in legs]
+        # (3.23): two active constraints and the envelope condition of the one that is alone on
+        # one side of the corner: for a leg's limit, the leg collinear with P; for another
+        # constraint (a joint limit, kappa), dg/dphi = 0.
+        lone = [x[0] for x in (a.active, b.active) if len(x) == 1]
+        out = []
+        for c in dict.fromkeys(lone + list(union)):
+            leg = c.split(".")[0]
+            out.append((union, leg, None) if leg in legs else (union, None, c))
+        return out
     return []
 
 
@@ -71,12 +79,12 @@ def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
     bp = ctx.problems.bifurcation
     names = bp.meta.get("names", ctx.model.constraint_names)
     best = None
-    for act, col in _candidates(ctx, a, b):
+    for act, col, env in _candidates(ctx, a, b):
         if any(n not in names for n in act):
             continue
         # the mean orientation on the circle (a and b may lie either side of +-pi)
         wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
-        weights = _weights(ctx, names, act, col)
+        weights = bifurcation_weights(ctx.model, tuple(act), col, env, names)
         r = ctx.runner.solve(bp, ctx.x_of(bp, 0.5 * (a.u + b.u), wm), ctx.pack(bp, wm, **weights), "bifurcation")
         if not r.success or r.f > 1e-14:
             continue
@@ -90,13 +98,9 @@ def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
             best = (d, TracePoint(u=pt.u, w=pt.w, active=tuple(act), s1=pt.s1, kind="bifurcation",
                                   label=label(ctx.model, act)))
     return None if best is None else best[1]
-
-
-def _weights(ctx, names, act, col):
-    """The parameters of the bifurcation family for one active set (over ``names``, which at a
-    fixed orientation leave out the orientation limits)."""
-    if tuple(names) == tuple(ctx.model.constraint_names):
-        return bifurcation_weights(ctx.model, tuple(act), col)
-    legs = [leg.name for leg in ctx.model.legs]
-    return {"active": np.array([1.0 if n in act else 0.0 for n in names]),
-            "collinear": np.array([1.0 if leg == col else 0.0 for leg in legs])}
+    for act, col, env in _candidates(ctx, a, b):
+        if any(n not in names for n in act):
+            continue
+        # the mean orientation on the circle (a and b may lie either side of +-pi)
+        wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
+        weights = bifurcation_weights(ctx.model, tuple(act), col, env, names)
