@@ -26,6 +26,7 @@ chord_problem        Problem (b) (4.2.4) with omega (4.9) or (4.12)
 radiating_problem    the least squares (2.12) for the radiating point
 bifurcation_problem  the least squares (2.20), (3.22) and (3.23) for bifurcation points
 nearest_problem      the feasible configuration nearest a given point (component search)
+violation_problem    the nearest point where one constraint fails (the largest disc)
 pi_point_problem     the least squares for a P-I point (4.2.6)
 """
 
@@ -40,7 +41,7 @@ import numpy as np
 from .nlp import Problem
 
 __all__ = ["ray_problem", "chord_problem", "radiating_problem", "bifurcation_problem", "bifurcation_family",
-           "bifurcation_weights", "nearest_problem", "pi_point_problem", "crossing_family",
+           "bifurcation_weights", "nearest_problem", "violation_problem", "pi_point_problem", "crossing_family",
            "encode", "decode", "decode_u", "decode_w", "model_constraints", "design_vector", "orientation_scale"]
 
 TWO_PI = 2.0 * np.pi
@@ -462,6 +463,34 @@ def nearest_problem(model, fixed_w: bool = False) -> Problem:
     f = ca.sumsqr((u - p[0:2]) / _design(model)[2])
     p, pindex, pdefault = _with_w(p, {"ut": slice(0, 2)}, {}, wpar)
     return _problem(model, "nearest", z, p, f, [_model_part(model, u, w, fixed_w)], index, pindex, pdefault)
+
+
+@lru_cache(maxsize=None)
+def violation_problem(model, fixed_w: bool = False) -> Problem:
+    """The nearest point where one constraint fails: minimize ``|u - c|^2`` subject to
+    ``g_k(u, phi) <= 0`` for the constraint k that the one-hot parameter ``select`` picks.
+
+    The nearest point of the complement of a workspace whose members satisfy every constraint at
+    one orientation (constant class: ``fixed_w``, parameter ``w``) or at every orientation of a
+    window (total, dextrous: phi a variable within ``window`` = (lo, hi), rows ``window.lo``,
+    ``window.hi``), for the largest disc about c (:mod:`casws.disc`).  Parameters ``c`` (2),
+    ``select`` (one per constraint of :func:`model_constraints`), ``window`` (2, phi free).
+    """
+    z, u, w, index, wpar = _vars(model, fixed_w)
+    g, names, gscale = model_constraints(model, u, w, fixed_w)
+    m = len(names)
+    p = ca.SX.sym("p", 2 + m + (0 if fixed_w else 2))
+    f = ca.sumsqr((u - p[0:2]) / _design(model)[2])
+    parts = [(-ca.dot(p[2:2 + m], g), ("violation",), [0.0], [np.inf], [1.0])]     # -g_k >= 0
+    pindex, pdefault = {"c": slice(0, 2), "select": slice(2, 2 + m)}, {"select": np.zeros(m)}
+    if "w" in index:
+        win = p[2 + m:4 + m]
+        parts.append((ca.vertcat(w[0] - win[0], win[1] - w[0]), ("window.lo", "window.hi"), [0.0, 0.0],
+                      [np.inf, np.inf], [1.0, 1.0]))
+        pindex["window"] = slice(2 + m, 4 + m)
+        pdefault["window"] = np.array([-np.pi, np.pi])
+    p, pindex, pdefault = _with_w(p, pindex, pdefault, wpar)
+    return _problem(model, "violation", z, p, f, parts, index, pindex, pdefault, {"names": names})
 
 
 @lru_cache(maxsize=None)

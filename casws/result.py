@@ -90,6 +90,14 @@ class Workspace:
     gradient : dict or None
         ``{key: dA/dkey}`` when it was computed and stored (``python -m casws.trace
         --gradient``, :meth:`area_gradient`); written to the JSON only when set.
+    singular_loci : list or None
+        The curves kappa = 0 in the workspace (``--singular-loci``, :mod:`casws.loci`):
+        ``{"points": [{"x", "y"}], "closed": bool}``; written as ``singular_loci`` when set.
+    disc : dict or None
+        The largest disc about a centre (``--largest-disc``, :meth:`largest_disc`); written as
+        ``largest_disc`` when set.
+    manipulator : Manipulator or None
+        The model the trace was made from (not written; :meth:`largest_disc` needs it).
     """
 
     model: str
@@ -106,6 +114,13 @@ class Workspace:
     options: dict = field(default_factory=dict)
     orientation: dict | None = None
     gradient: dict | None = None
+    singular_loci: list | None = None
+    disc: dict | None = None
+    manipulator: object = field(default=None, repr=False, compare=False)
+
+    def __getstate__(self):
+        # the model's CasADi graphs stay in this process (the figure's process needs none)
+        return {**self.__dict__, "manipulator": None}
 
     # -------------------------------------------------------------- summary
     @property
@@ -178,6 +193,19 @@ class Workspace:
         g = area_gradient(self, params, allow_incomplete=allow_incomplete)
         return g if details else dict(g.gradient)
 
+    def largest_disc(self, center, model=None, solver=None) -> dict:
+        """The largest disc centred at ``center`` inside this workspace, every constraint included
+        (:func:`casws.disc.largest_disc`), kept as :attr:`disc` (written as ``largest_disc``).
+
+        Raises
+        ------
+        casws.disc.DiscError
+            A centre outside the workspace, or an incomplete result.
+        """
+        from .disc import largest_disc
+        self.disc = largest_disc(self, center, model=model, solver=solver)
+        return self.disc
+
     @property
     def workspace_title(self) -> str:
         """The class with its orientation data in degrees, e.g. ``total, phi in [-15, 15] deg``."""
@@ -203,6 +231,14 @@ class Workspace:
             lines.append(f"empty: {self.stats['empty']}")
         if self.gradient:
             lines.append("area gradient: " + ", ".join(f"dA/d{k} = {v:.6g}" for k, v in self.gradient.items()))
+        if self.singular_loci is not None:
+            lines.append(f"singular loci (kappa = 0): {len(self.singular_loci)} curves, "
+                         f"{sum(len(c['points']) for c in self.singular_loci)} points")
+        if self.disc:
+            d = self.disc
+            lines.append(f"largest disc about ({d['center'][0]:.6g}, {d['center'][1]:.6g}): radius {d['radius']:.10g}, "
+                         f"nearest point ({d['point'][0]:.6g}, {d['point'][1]:.6g}), active {', '.join(d['active'])}"
+                         + ("" if d.get("refined", True) else " (not refined: " + d.get("message", "") + ")"))
         if not self.complete:
             lines.append("INCOMPLETE: " + "; ".join(self.missing))
         for note in self.limitations:
@@ -234,6 +270,8 @@ class Workspace:
             "base": {k: list(v) for k, v in self.base.items()},
             "options": dict(self.options),
             **({} if self.gradient is None else {"gradient": dict(self.gradient)}),
+            **({} if self.singular_loci is None else {"singular_loci": list(self.singular_loci)}),
+            **({} if self.disc is None else {"largest_disc": dict(self.disc)}),
         }
 
     def to_json(self, path) -> None:
@@ -259,7 +297,8 @@ class Workspace:
                    radiating_points=[tuple(p) for p in d.get("radiating_points", [])],
                    stats=dict(d.get("stats", {})), base={k: tuple(v) for k, v in d.get("base", {}).items()},
                    options=dict(d.get("options", {})), orientation=d.get("orientation"),
-                   gradient=None if d.get("gradient") is None else dict(d["gradient"]))
+                   gradient=None if d.get("gradient") is None else dict(d["gradient"]),
+                   singular_loci=d.get("singular_loci"), disc=d.get("largest_disc"))
 
     @classmethod
     def from_json(cls, path) -> "Workspace":
@@ -304,6 +343,7 @@ class Workspace:
             ax.plot(line[:, 0], line[:, 1], "-", color="#08519c" if lp.kind == "outer" else "#a50f15", lw=0.8,
                     gid=f"loop-{i}-{lp.kind}")
             ax.plot(xy[:, 0], xy[:, 1], ".", color="k", ms=2)
+        self._plot_singularity(ax)
         # one artist per kind of marker (an artist per point costs more to draw than its pixels)
         markers = ((self.bifurcation_points, "o", "#d62728", 4), (self.pi_points, "s", "#2ca02c", 4),
                    ([_XY(*rp[:2]) for rp in self.radiating_points], "+", "k", 9),
@@ -325,6 +365,37 @@ class Workspace:
         ax.set_aspect("equal")
         ax.autoscale_view()
         return ax
+
+    def _plot_singularity(self, ax) -> None:
+        """The arcs of the boundary where kappa.min is active, the singular loci and the largest disc,
+        each in its own colour with a legend entry."""
+        handles = []
+        kappa = []
+        for lp in self.loops:
+            n = len(lp.points)
+            for k in range(n if lp.closed else n - 1):
+                a, b = lp.points[k], lp.points[(k + 1) % n]
+                if "kappa.min" in a.active and "kappa.min" in b.active:
+                    kappa += [[a.x, b.x, np.nan], [a.y, b.y, np.nan]]
+        if kappa:
+            xs, ys = np.concatenate(kappa[0::2]), np.concatenate(kappa[1::2])
+            handles += ax.plot(xs, ys, "-", color="#ff7f00", lw=2.0, label="kappa.min active", gid="kappa-arcs")
+        if self.singular_loci:
+            xs, ys = [], []
+            for curve in self.singular_loci:
+                pts = curve["points"] + (curve["points"][:1] if curve["closed"] else [])
+                xs += [p["x"] for p in pts] + [np.nan]
+                ys += [p["y"] for p in pts] + [np.nan]
+            handles += ax.plot(xs, ys, "--", color="#e7298a", lw=1.2, label="singular loci (kappa = 0)",
+                               gid="singular-loci")
+        if self.disc:
+            t = np.linspace(0.0, 2.0 * np.pi, 361)
+            (cx, cy), r = self.disc["center"], self.disc["radius"]
+            handles += ax.plot(cx + r * np.cos(t), cy + r * np.sin(t), "-", color="#1b9e77", lw=1.2,
+                               label=f"largest disc, r = {r:.6g}", gid="largest-disc")
+            ax.plot([cx], [cy], "x", color="#1b9e77", ms=6)
+        if handles:
+            ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.8)
 
     def save_plot(self, path, figure=None) -> None:
         """Plot to an image file, atomically: PNG, or SVG and PDF as vector graphics (the format
@@ -419,6 +490,7 @@ def check_result(d, src="<dict>") -> None:
           "must be an object of numbers (dA/dKEY) or null")
     _need(d.get("orientation") is None or isinstance(d["orientation"], dict), src, "orientation",
           "must be an object or null")
+    _check_extras(d, src)
     pairs = [("radiating_points", i, v) for i, v in enumerate(_as_list(d, "radiating_points", src))]
     base = d.get("base", {})
     _need(isinstance(base, dict), src, "base", "must be an object")
@@ -436,6 +508,28 @@ def check_result(d, src="<dict>") -> None:
         _need(isinstance(lp.get("closed"), bool), src, f"{key}.closed", "must be true or false")
         for j, p in enumerate(_as_list(lp, "points", src, required=True, prefix=f"{key}.")):
             _check_point(p, src, f"{key}.points[{j}]")
+
+
+def _check_extras(d, src) -> None:
+    """``singular_loci`` and ``largest_disc``, when present."""
+    for i, curve in enumerate(_as_list(d, "singular_loci", src)):
+        key = f"singular_loci[{i}]"
+        _need(isinstance(curve, dict) and isinstance(curve.get("closed"), bool), src, key,
+              "must be an object with points and closed")
+        for j, p in enumerate(_as_list(curve, "points", src, required=True, prefix=f"{key}.")):
+            _need(isinstance(p, dict) and _is_num(p.get("x")) and _is_num(p.get("y")), src, f"{key}.points[{j}]",
+                  "must be a point {x, y} of two finite numbers")
+    disc = d.get("largest_disc")
+    if disc is not None:
+        _need(isinstance(disc, dict), src, "largest_disc", "must be an object")
+        for name in ("center", "point"):
+            v = disc.get(name)
+            _need(isinstance(v, list) and len(v) == 2 and all(_is_num(t) for t in v), src, f"largest_disc.{name}",
+                  "must be a point [x, y] of two finite numbers")
+        _need(_is_num(disc.get("radius")) and disc["radius"] >= 0, src, "largest_disc.radius",
+              "must be a number >= 0")
+        _need(isinstance(disc.get("active"), list) and all(isinstance(n, str) for n in disc["active"]), src,
+              "largest_disc.active", "must be a list of constraint names")
 
 
 def _as_list(d, name, src, required=False, prefix=""):

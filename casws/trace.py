@@ -46,6 +46,13 @@ def _parser():
                     help="also compute the exact area gradient dA/dKEY for these design parameters (keys of "
                          "casws.sweep: l1.max, xi1.min, phi.max, base.E.x, triangle.r1, ...), written to the JSON "
                          "as \"gradient\"; chord and ray methods")
+    ap.add_argument("--singular-loci", action="store_true",
+                    help="also compute the curves kappa = 0 (Type II singularities) inside the constant-orientation "
+                         "workspace of the constraints other than kappa.min, written as \"singular_loci\" and "
+                         "drawn in the figure (the constant class; any class without an orientation coordinate)")
+    ap.add_argument("--largest-disc", nargs=2, metavar=("X", "Y"), default=None,
+                    help="also compute the largest disc centred at (X, Y) inside the workspace, every constraint "
+                         "included, written as \"largest_disc\" and drawn; chord and ray methods")
     ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                     help="stop the trace after SECONDS of wall time and write what was traced to "
                          "<out>.incomplete.json (exit status 1); chord and ray methods")
@@ -71,7 +78,7 @@ def main(argv=None) -> int:
 def _main(argv, plotter) -> int:
     from .workspaces import CLASS_OPTIONS
     argv = sys.argv[1:] if argv is None else argv
-    args = _parser().parse_args(protect_negative_values(argv, CLASS_OPTIONS))
+    args = _parser().parse_args(protect_negative_values(argv, {**CLASS_OPTIONS, "--largest-disc": 2}))
     error = _argument_error(args)
     if error:
         return cli_error(error)
@@ -95,6 +102,50 @@ def _argument_error(args) -> str:
     if args.gradient is not None and args.method == "grid":
         return ("--gradient: needs a traced result (--method chord or ray); the grid's boundary points have no "
                 "exact active constraints")
+    if args.largest_disc is not None:
+        if args.method == "grid":
+            return "--largest-disc: needs a traced result (--method chord or ray), whose boundary starts its NLP"
+        try:
+            args.largest_disc = disc_centre(args.largest_disc)
+        except ValueError as exc:
+            return str(exc)
+    return ""
+
+
+def disc_centre(texts) -> tuple:
+    """The centre (X, Y) of ``--largest-disc``: two finite numbers in the model's number syntax."""
+    import math
+    from .expr import ExprError, parse_number
+    out = []
+    for name, text in zip("XY", texts):
+        try:
+            v = parse_number(text)
+        except ExprError as exc:
+            raise ValueError(f"--largest-disc: {name} must be a number, got {text!r} ({exc})") from None
+        if not math.isfinite(v):
+            raise ValueError(f"--largest-disc: {name} must be a finite number, got {text!r}")
+        out.append(v)
+    return tuple(out)
+
+
+def _extras_error(args, model, workspace, phi, phi_range) -> str:
+    """What is wrong with --singular-loci and --largest-disc for this model and class, or ``""``: kappa
+    undefined, a class with more than one orientation, or a centre outside the workspace."""
+    if args.singular_loci:
+        from .manipulator import can_be_singular
+        if not can_be_singular(len(model.legs), model.has_w):
+            return (f"--singular-loci: {model.name}: kappa is not defined (three legs and an orientation "
+                    f"coordinate, or two legs without); this model has {len(model.legs)} legs")
+        if model.has_w and workspace != "constant":
+            return "--singular-loci: the loci are curves of one orientation: use --workspace constant --phi PHI"
+    if args.largest_disc is not None:
+        from .membership import Membership
+        from .workspaces import inclusive_model
+        x, y = args.largest_disc
+        m = inclusive_model(model, phi_range) if workspace == "inclusive" else None
+        mem = Membership(m, "maximal") if m is not None else Membership(model, workspace, phi, phi_range)
+        if not mem.member([x], [y])[0]:
+            return f"--largest-disc: the centre ({x:.6g}, {y:.6g}) is outside the {workspace} workspace"
     return ""
 
 
@@ -121,6 +172,9 @@ def _run(args, plotter) -> int:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
         return cli_error(f"--grid: must be at least 3, got {args.grid}")
+    error = _extras_error(args, model, workspace, phi, phi_range)
+    if error:
+        return cli_error(f"{model_path}: {error}")
     with Interrupt(quiet=args.quiet) as stop:
         try:
             if args.method == "grid":
@@ -137,8 +191,32 @@ def _run(args, plotter) -> int:
         except TraceError as exc:
             print(f"casws: trace failed: {exc}", file=sys.stderr)
             return stop.status or 1
+        error = _extras(args, ws, model, workspace, phi, phi_range)
+        if error:
+            return cli_error(f"{model_path}: {error}")
         status = _write(args, ws, design, exports, plotter)
     return status if stop.status is None else stop.status      # 130 (SIGINT), 143 (SIGTERM)
+
+
+def _extras(args, ws, model, workspace, phi, phi_range) -> str:
+    """The singular loci and the largest disc of ``--singular-loci`` and ``--largest-disc`` added to the
+    result; an error message, or ``""``.  The disc needs a complete trace (an incomplete one is
+    written without it, and says so)."""
+    if args.singular_loci:
+        from .loci import singular_loci
+        ws.singular_loci = singular_loci(model, workspace if model.has_w else "maximal", phi, phi_range)
+    if args.largest_disc is not None:
+        if not ws.complete:
+            print("casws: no largest disc: the trace is incomplete", file=sys.stderr)
+            return ""
+        from .disc import DiscError
+        try:
+            d = ws.largest_disc(args.largest_disc, model=model)
+        except DiscError as exc:
+            return f"--largest-disc: {exc}"
+        if not d["refined"]:
+            print(f"casws: largest disc not refined: {d['message']}", file=sys.stderr)
+    return ""
 
 
 def _write(args, ws, design, exports, plotter=None) -> int:

@@ -189,7 +189,7 @@ def _result(ctx, model, loops, orient, t0, empty=None, contacts=(), stopped=None
     cls = ctx.classification
     missing = ctx.log.unique()
     ws = Workspace(model=model.name, method=ctx.method, solver=ctx.runner.name, loops=out, workspace=ctx.spec.workspace,
-                   orientation=orient, base=dict(model.base),
+                   orientation=orient, base=dict(model.base), manipulator=model,
                    radiating_points=[tuple(map(float, lp.origin)) for lp in loops if lp.origin is not None],
                    options={"chord_length": ctx.chord, "resolution": ctx.options.resolution})
     ws.complete = not missing and all(lp.closed for lp in out) and stopped is None
