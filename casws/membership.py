@@ -323,16 +323,20 @@ class Membership:
             return self.feasible(x[:, None], y[:, None], phi, lim)[:, 0]
         every = self.quantifier == "every"
         if lim.kappa is not None:
-            # the singularity test's roots cost most (casws.singularity): first decide without it,
-            # which settles every point that fails (some phi: none passes; every phi: one fails)
+            # the singularity test's roots cost most (casws.singularity): first the test at the other
+            # constraints' candidates.  Every phi: a candidate that fails (with kappa or without)
+            # settles the point out; some phi: one that passes with kappa settles it in, and none
+            # passing without kappa settles it out.  The rest get the exact test with kappa's roots.
             rest = replace(lim, kappa=None)
-            ok = self.feasible(x[:, None], y[:, None], self.candidates(x, y, rest), rest)
-            out = ok.all(axis=1) if every else ok.any(axis=1)
-            sel = np.flatnonzero(out)
-            if sel.size:
-                x, y = x[sel], y[sel]
-                ok = self.feasible(x[:, None], y[:, None], self.candidates(x, y, lim), lim)
-                out[sel] = ok.all(axis=1) if every else ok.any(axis=1)
+            cand = self.candidates(x, y, rest)
+            ok = self.feasible(x[:, None], y[:, None], cand, rest)
+            okk = ok & self.kappa.holds(*self._legs(x, y, cand), lim.kappa)
+            out = okk.all(axis=1) if every else okk.any(axis=1)
+            todo = np.flatnonzero(out if every else ok.any(axis=1) & ~out)
+            if todo.size:
+                xs, ys = x[todo], y[todo]
+                full = self.feasible(xs[:, None], ys[:, None], self.candidates(xs, ys, lim), lim)
+                out[todo] = full.all(axis=1) if every else full.any(axis=1)
             return out
         cand = self.candidates(x, y, lim)
         ok = self.feasible(x[:, None], y[:, None], cand, lim)
@@ -361,7 +365,8 @@ class Membership:
             start, length = self.window[0], self.window[1] - self.window[0]
         alpha = np.arctan2(b, a) - start
         # the singularity test's roots (casws.singularity): up to 8 more per point
-        extra = None if lim.kappa is None or not self.model.has_w else self.kappa.roots(x, y, lim.kappa)
+        extra = None if lim.kappa is None or not self.model.has_w else \
+            self.kappa.roots(x, y, lim.kappa, (start, start + length))
         ne = 0 if extra is None else extra.shape[1]
         t = np.empty((len(x), 2 * k + ne + 2))
         tt = t[:, :2 * k + ne]
@@ -387,6 +392,14 @@ class Membership:
         abc = F @ lim.W
         k = lim.W.shape[1] // 3
         return abc[:, :k], abc[:, k:2 * k], abc[:, 2 * k:]
+
+    def _legs(self, x, y, phi):
+        """``(dx, dy, cos, sin)`` of the leg vectors at the points (N,) and orientations (N, M)."""
+        c, s = np.cos(phi)[..., None], np.sin(phi)[..., None]
+        px, py = self.pxy[:, 0], self.pxy[:, 1]
+        dx = (x[:, None, None] - self.bxy[:, 0]) + (c * px - s * py)
+        dy = (y[:, None, None] - self.bxy[:, 1]) + (s * px + c * py)
+        return dx, dy, c, s
 
     def feasible(self, X, Y, PHI, lim) -> np.ndarray:
         """Every constraint of ``lim`` at the poses (X, Y, PHI), broadcast together: a bool array.

@@ -101,7 +101,7 @@ def _maps(n):
 _MAPS = {}
 
 
-def trig_roots(samples, n) -> np.ndarray:
+def trig_roots(samples, n, window=None) -> np.ndarray:
     """Every real root in phi of trigonometric polynomials of degree n from their samples.
 
     Parameters
@@ -109,6 +109,9 @@ def trig_roots(samples, n) -> np.ndarray:
     samples : ndarray (N, 2n + 1)
         Values at phi_j = 2 pi j / (2n + 1) (:func:`sample_angles`).
     n : int
+    window : (lo, hi), optional
+        Only the roots in this window are needed: a polynomial proven to have none there
+        (:func:`_root_free`) is not solved.
 
     Returns
     -------
@@ -123,6 +126,8 @@ def trig_roots(samples, n) -> np.ndarray:
     c = samples @ F.T                                            # (N, 2n + 1): c_{-n}..c_n
     big = np.abs(samples).max(axis=1)
     ok = big > 0
+    if window is not None and ok.any():
+        ok[ok] = ~_root_free(c[ok], n, window)
     if not ok.any():
         return out
     c, samples = c[ok], samples[ok]
@@ -137,24 +142,43 @@ def trig_roots(samples, n) -> np.ndarray:
     M[:, :, -1] = -a[:, :-1] / a[:, -1:]
     ev = np.linalg.eigvals(M)
     real = np.abs(ev.imag) <= _IMAG * (1.0 + np.abs(ev.real))
-    phi = phi0[:, None] + 2.0 * np.arctan(ev.real)
-    phi = _polish(c, k, phi)
-    phi = np.mod(phi + math.pi, _TWO_PI) - math.pi
-    out[ok] = np.where(real, phi, np.nan)
+    phi = np.where(real, phi0[:, None] + 2.0 * np.arctan(ev.real), np.nan)
+    rows, cols = np.nonzero(real)
+    phi[rows, cols] = _polish(c[rows], k, phi[rows, cols])
+    out[ok] = np.mod(phi + math.pi, _TWO_PI) - math.pi
     return out
 
 
-def _polish(c, k, phi, steps=2):
-    """Newton's method on f(phi) = sum_k c_k e^(i k phi) from each root, a step kept only where it is
-    small (a double root has f' = 0)."""
-    for _ in range(steps):
-        e = np.exp(1j * phi[..., None] * k)                     # (N, m, 2n + 1)
-        f = (e * c[:, None, :]).sum(-1).real
-        d = (e * (1j * k * c[:, None, :])).sum(-1).real
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = f / d
-        phi = np.where(np.isfinite(step) & (np.abs(step) < 1e-3), phi - step, phi)
-    return phi
+def _polish(c, k, phi):
+    """One step of Newton's method on f(phi) = sum_k c_k e^(i k phi) from each root (c (m, 2n + 1),
+    phi (m,)), kept only where it is small (a double root has f' = 0)."""
+    e = np.exp(1j * phi[:, None] * k)
+    f = (e * c).sum(-1).real
+    d = (e * (1j * k * c)).sum(-1).real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = f / d
+    return np.where(np.isfinite(step) & (np.abs(step) < 1e-3), phi - step, phi)
+
+
+#: Half-width (radians) of the pieces of a window that :func:`_root_free` bounds one at a time.
+_PIECE = 0.1
+
+
+def _root_free(c, n, window) -> np.ndarray:
+    """Mask of the polynomials (coefficients c, (N, 2n + 1)) proven to have no root in the window:
+    on each piece of half-width delta <= :data:`_PIECE` about phi_c, |f(phi_c)| > delta^2 / 2
+    sum k^2 |c_k| + delta |f'(phi_c)| (Taylor's bound with the second derivative's
+    sup)."""
+    lo, hi = window
+    pieces = max(1, int(math.ceil((hi - lo) / (2.0 * _PIECE))))
+    delta = 0.5 * (hi - lo) / pieces
+    centres = lo + delta * (2.0 * np.arange(pieces) + 1.0)
+    k = np.arange(-n, n + 1)
+    e = np.exp(1j * np.outer(k, centres))                        # (2n + 1, pieces)
+    f = (c @ e).real
+    d1 = (c @ (1j * k[:, None] * e)).real
+    bound2 = 0.5 * delta * delta * (np.abs(c) @ (k * k).astype(float))
+    return np.all(np.abs(f) > bound2[:, None] + delta * np.abs(d1), axis=1)
 
 
 def sample_angles(n) -> np.ndarray:
@@ -256,10 +280,11 @@ class KappaFamily:
         return sD >= t * np.sqrt(P) if t >= 0 else (sD >= 0) | (sD * sD <= t * t * P)
 
     # ------------------------------------------------------------- roots
-    def roots(self, x, y, t) -> np.ndarray:
+    def roots(self, x, y, t, window=None) -> np.ndarray:
         """Every orientation in [-pi, pi) where the test of threshold t can change sign at the working
         points (x, y) (N,): the roots of Q, or of D for |t| <= :data:`SMALL`; (N, 8) or (N, 4),
-        NaN-padded."""
+        NaN-padded.  With ``window`` (lo, hi), those of the points proven to have none in it are
+        left out."""
         n = 2 if abs(t) <= SMALL else 4
         ph = sample_angles(n)
         c, s = np.cos(ph)[None, :, None], np.sin(ph)[None, :, None]
@@ -267,4 +292,4 @@ class KappaFamily:
         dx = (x[:, None, None] - self.bxy[:, 0]) + (c * px - s * py)      # (N, 2n + 1, k)
         dy = (y[:, None, None] - self.bxy[:, 1]) + (s * px + c * py)
         D, P = self.parts(dx, dy, c, s)
-        return trig_roots(D if n == 2 else D * D - t * t * P, n)
+        return trig_roots(D if n == 2 else D * D - t * t * P, n, window)

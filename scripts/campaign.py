@@ -18,7 +18,8 @@ exit status that disagrees with the result).
 
 With ``--classes`` the constant, inclusive and total classes of each design are traced too, with
 the manifest's PHI and ranges (radians on the command line), against the grid of the same class;
-``--no-maximal`` leaves the maximal workspace out.
+``--no-maximal`` leaves the maximal workspace out.  Designs of the ``singularity`` family (issue 23)
+are traced in their constant and total classes always, and never in the maximal one.
 
 Results: ``DIR2/campaign.md`` (the summary lines, a table per run, and the details of every run
 that is not correct), ``DIR2/campaign.json`` (schema ``casws.campaign/1``), and the traces'
@@ -65,12 +66,13 @@ def jobs(manifest: dict, root: Path, maximal=True, classes=False, limit=None, on
         designs = designs[:limit]
     for e in designs:
         base = {"design": e["name"], "family": e["family"], "file": str(root / e["file"])}
-        if maximal:
+        singular = e["family"] == "singularity"      # issue 23: the constant and total classes
+        if maximal and not singular:
             out.append({**base, "workspace": "maximal", "phi": None, "phi_range": None})
-        if classes:
+        if classes or singular:
             spec = e["classes"]
             out.append({**base, "workspace": "constant", "phi": spec["phi"], "phi_range": None})
-            for w in ("inclusive", "total"):
+            for w in ("total",) if singular else ("inclusive", "total"):
                 out.append({**base, "workspace": w, "phi": None, "phi_range": list(spec[w])})
     return out
 

@@ -10,7 +10,12 @@ of one of four families, named in its ``description`` and in the manifest:
   and/or base), asymmetric (min != -max), some one-sided;
 * ``orientation``: the same with orientation limits (2.3), some narrow (2-20 degrees);
 * ``points``: explicit platform points whose centre is offset from the working point, two or three
-  platform joints (two legs share one when there are two), leg limits only.
+  platform joints (two legs share one when there are two), leg limits only;
+* ``singularity`` (issue 23, with ``--families``): a design of the ``legs``, ``joints`` or
+  ``points`` family (in turn) with the singularity constraint ``kappa.min``: both aspects
+  (|kappa| >= EPS) or one, the aspect of the nominal pose, EPS a random fraction of |kappa| there
+  (0 for a quarter of the one-aspect designs), so that the nominal pose keeps its margin.  The
+  campaign traces these in the constant and total classes.
 
 Scale (the base size is 1e-2 .. 1e2), shape (generic, thin, obtuse, near-collinear and collinear
 base triangles; platforms from 1/20 to twice the base) and leg ranges (max/min from 1.05 to 10,
@@ -29,7 +34,9 @@ random class specification for the class campaign: a constant orientation ``phi`
 range and a total range (radians), each centred near an orientation whose constant-orientation
 workspace is not empty on a coarse grid, the widths 5-60 degrees.
 
-Usage: ``python scripts/random_designs.py --seed S --n N --out DIR [--no-cuik] [--pick I ...] [--quiet]``
+Usage: ``python scripts/random_designs.py --seed S --n N --out DIR [--families F ...] [--no-cuik] [--pick I ...]
+[--quiet]`` (``--families``: the families taken in turn, default the first four: design i is of family
+i mod their number).
 (``--pick``: only the designs of these indices, e.g. the test set tests/designs/).
 """
 
@@ -50,6 +57,10 @@ from casws.grid import class_membership, default_bbox, grid_workspace
 from casws.model import model_from_dict
 
 FAMILIES = ("legs", "joints", "orientation", "points")
+#: Families a campaign can ask for besides the default ones (``--families``).
+EXTRA_FAMILIES = ("singularity",)
+#: The families a singularity design is drawn from, in turn.
+SINGULAR_BASES = ("legs", "joints", "points")
 SCHEMA = "casws.designs/1"
 #: Re-draws per design before the generator gives up.
 MAX_ATTEMPTS = 200
@@ -248,8 +259,10 @@ def draw(seed: int, index: int, family: str, attempt: int = 0):
     family : str
         One of :data:`FAMILIES`.
     """
+    if family == "singularity":
+        return _singular(seed, index, attempt)
     if family not in FAMILIES:
-        raise ValueError(f"family: must be one of {', '.join(FAMILIES)}, got {family!r}")
+        raise ValueError(f"family: must be one of {', '.join(FAMILIES + EXTRA_FAMILIES)}, got {family!r}")
     rng = np.random.default_rng([seed, index, attempt])
     size, base, base_shape, plat, legs, yaml_platform, pdesc = _geometry(rng, family)
     pose = (*(np.mean(list(base.values()), axis=0) + rng.uniform(-0.5, 0.5, 2) * size),
@@ -274,6 +287,27 @@ def draw(seed: int, index: int, family: str, attempt: int = 0):
     info = {"family": family, "scale": size, "base_shape": base_shape, "leg_style": style,
             "nominal_pose": [float(t) for t in pose], "attempt": attempt}
     return data, info
+
+
+def _singular(seed, index, attempt):
+    """A ``singularity`` design: the base family's draw with a ``singularity`` entry (module docstring)."""
+    base = SINGULAR_BASES[index % len(SINGULAR_BASES)]
+    data, info = draw(seed, index, base, attempt)
+    rng = np.random.default_rng([seed, index, attempt, 23])
+    x, y, phi = info["nominal_pose"]
+    kappa = model_from_dict(data, source=data["name"]).pose(x, y, phi)["kappa"]
+    both = rng.uniform() < 0.5
+    frac = 0.0 if (not both and rng.uniform() < 0.25) else rng.uniform(0.05, 0.6)
+    entry = {"min": _num(frac * abs(kappa))}
+    if not both:
+        entry["sign"] = "positive" if kappa >= 0 else "negative"
+    data["singularity"] = entry
+    data["name"] = f"rd{seed}-{index:03d}-singularity"
+    aspect = "both aspects" if both else f"the {entry['sign']} aspect"
+    data["description"] = (data["description"].replace(f"family {base}:", "family singularity:", 1).rstrip(".")
+                           + f"; kappa.min {entry['min']:.3g} ({aspect}; |kappa| {abs(kappa):.3g} at the nominal pose).")
+    return data, {**info, "family": "singularity", "base_family": base, "kappa_nominal": float(kappa),
+                  "singularity": entry}
 
 
 def to_yaml(data: dict) -> str:
@@ -376,8 +410,8 @@ def _entry(model, path: Path, info: dict, rng) -> dict:
             "classes": class_spec(model, rng, g.bbox)}
 
 
-def generate(seed: int, n: int, out, with_cuik: bool = True, progress=None, pick=None) -> dict:
-    """Draw ``n`` designs (families in turn), write them and ``designs.json`` into ``out``.
+def generate(seed: int, n: int, out, with_cuik: bool = True, progress=None, pick=None, families=FAMILIES) -> dict:
+    """Draw ``n`` designs (``families`` in turn), write them and ``designs.json`` into ``out``.
 
     ``pick``: only the designs of these indices (each is the same as in the whole set).
 
@@ -393,7 +427,7 @@ def generate(seed: int, n: int, out, with_cuik: bool = True, progress=None, pick
     for i in range(n):
         if pick is not None and i not in pick:
             continue
-        family = FAMILIES[i % len(FAMILIES)]
+        family = families[i % len(families)]
         text, model, info = keep_design(seed, i, family)
         path = out / f"{model.name}.yaml"
         path.write_text(text)
@@ -412,7 +446,7 @@ def generate(seed: int, n: int, out, with_cuik: bool = True, progress=None, pick
         entries.append(_entry(model, path, info, np.random.default_rng([seed, n, 0, 2])))
     manifest = {"schema": SCHEMA, "seed": seed, "n": n, "with_cuik": with_cuik,
                 "pick": None if pick is None else sorted(pick),
-                "generator": "scripts/random_designs.py", "families": list(FAMILIES),
+                "generator": "scripts/random_designs.py", "families": list(families),
                 "seconds": time.perf_counter() - t0, "designs": entries}
     (out / "designs.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
@@ -422,7 +456,8 @@ def summary(manifest: dict) -> str:
     """Per family: designs, re-draws, and how many have several components or voids (grid, n = 200)."""
     lines = [f"{len(manifest['designs'])} designs (seed {manifest['seed']}), grid n = {SUMMARY_N}, "
              f"{manifest['seconds']:.0f} s:"]
-    for fam in sorted({e["family"] for e in manifest["designs"]}, key=lambda f: FAMILIES.index(f) if f in FAMILIES else len(FAMILIES)):
+    order = FAMILIES + EXTRA_FAMILIES
+    for fam in sorted({e["family"] for e in manifest["designs"]}, key=lambda f: order.index(f) if f in order else len(order)):
         es = [e for e in manifest["designs"] if e["family"] == fam]
         lines.append(f"  {fam:12s} {len(es):4d} designs, {sum(e['attempt'] for e in es):4d} re-draws, "
                      f"{sum(e['grid']['components'] > 1 for e in es):3d} with several components, "
@@ -441,6 +476,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-cuik", dest="cuik", action="store_false", help="leave the CuikSuite example out")
     ap.add_argument("--pick", type=int, nargs="+", metavar="I",
                     help="write only the designs of these indices (the same as in the whole set)")
+    ap.add_argument("--families", nargs="+", default=list(FAMILIES), choices=FAMILIES + EXTRA_FAMILIES,
+                    metavar="F", help="families taken in turn (default: " + " ".join(FAMILIES) + "; also "
+                    + " ".join(EXTRA_FAMILIES) + ")")
     ap.add_argument("--quiet", action="store_true", help="no progress lines (the summary is still printed)")
     args = ap.parse_args(argv)
     if args.n < 0 or args.seed < 0:
@@ -452,7 +490,7 @@ def main(argv=None) -> int:
 
     try:
         manifest = generate(args.seed, args.n, args.out, args.cuik, None if args.quiet else progress,
-                            None if args.pick is None else set(args.pick))
+                            None if args.pick is None else set(args.pick), tuple(args.families))
     except GenerationError as exc:
         print(f"random_designs: error: {exc}", file=sys.stderr)
         return 1

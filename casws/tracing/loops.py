@@ -37,6 +37,23 @@ class Crossings:
         self.groups = crossing_groups(self.mid, cls.h)
         self.failed = np.zeros(len(self.mid), bool)      # seeds that gave nothing: not tried again
 
+    def gap(self, g, cap) -> float:
+        """The least distance from the crossings of group ``g`` to those of any other group, or
+        ``cap`` when that is farther: the width of a narrow band or gap between two boundary
+        curves (a kappa band between two components, a thin void), which a chord as long must not
+        step across."""
+        mine = self.groups == g
+        P, Q = self.mid[mine], self.mid[~mine]
+        if len(P) == 0 or len(Q) == 0:
+            return float(cap)
+        lo, hi = P.min(axis=0) - cap, P.max(axis=0) + cap
+        Q = Q[np.all((Q >= lo) & (Q <= hi), axis=1)]
+        best = float(cap)
+        for k in range(0, len(Q), 512):
+            d = np.hypot(P[:, None, 0] - Q[None, k:k + 512, 0], P[:, None, 1] - Q[None, k:k + 512, 1])
+            best = min(best, float(d.min()))
+        return best
+
     def near(self, xy, closed=True, sel=None):
         """Mask of the crossings (or of those in ``sel``) within 1.5 h of the polyline."""
         mid = self.mid if sel is None else self.mid[sel]
@@ -171,6 +188,9 @@ def _trace_one(ctx, follower, cr, k, loops):
     ext = np.ptp(cr.mid[g], axis=0) if g.sum() > 1 else np.zeros(2)
     size = float(np.hypot(*ext)) + cr.h
     l = min(ctx.chord, max(size / 8.0, cr.h))          # a loop smaller than the chord: a shorter one
+    # another boundary curve closer than the chord (across a band or gap narrower than it): a chord
+    # short enough that the scan of its circle does not find the first member on the far side
+    l = min(l, max(cr.gap(cr.groups[k], 2.5 * l) / 2.5, cr.h))
     steps = min(ctx.options.k_max, int(4 * g.sum() * cr.h / l) + 50)
     lctx = replace(ctx, chord=l)
     seed = seed_point(lctx, cr.ins[k], cr.outs[k])
