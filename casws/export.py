@@ -14,13 +14,17 @@ chosen by the extension:
   properties ``model``, ``workspace`` (the class), ``orientation``,
   ``method``, ``solver``, ``component``, ``area`` (the component's, voids
   subtracted) and ``complete`` (the result's).  A loop the trace could not
-  close is a LineString Feature with ``"closed": false``.  Coordinates are
-  the model's x and y, not longitude and latitude;
+  close is a LineString Feature with ``"closed": false``; the singular loci
+  (``--singular-loci``) are LineString Features with ``"kind": "singular_locus"``,
+  the largest disc (``--largest-disc``) a Polygon of 360 sides with ``"kind":
+  "largest_disc"`` and its centre and radius.  Coordinates are the model's x
+  and y, not longitude and latitude;
 * ``.svg``, ``.pdf``: the figure of ``python -m casws.trace --plot``, as
   vector graphics (its title, also in the file's metadata, gives the area);
 * ``.dxf``: for CAD, one polyline per loop (closed when the loop is), on the
-  layers ``outer`` and ``void``; needs ezdxf (``pip install 'casws[dxf]'``),
-  imported only for a ``.dxf`` export.
+  layers ``outer`` and ``void``, the singular loci on ``singular_loci`` and the
+  largest disc as a circle on ``largest_disc``; needs ezdxf (``pip install
+  'casws[dxf]'``), imported only for a ``.dxf`` export.
 """
 
 from __future__ import annotations
@@ -135,6 +139,18 @@ def geojson(ws) -> dict:
                          "geometry": {"type": "LineString", "coordinates": coords + coords[:1] * lp.closed},
                          "properties": {**common, "component": lp.component, "kind": lp.kind,
                                         "loop": ws.loops.index(lp), "closed": lp.closed}})
+    for k, curve in enumerate(ws.singular_loci or []):
+        coords = [[float(p["x"]), float(p["y"])] for p in curve["points"]]
+        features.append({"type": "Feature",
+                         "geometry": {"type": "LineString", "coordinates": coords + coords[:1] * curve["closed"]},
+                         "properties": {**common, "kind": "singular_locus", "locus": k, "closed": curve["closed"]}})
+    if ws.disc:
+        import math
+        (cx, cy), r = ws.disc["center"], ws.disc["radius"]
+        ring = [[cx + r * math.cos(2 * math.pi * j / 360), cy + r * math.sin(2 * math.pi * j / 360)] for j in range(360)]
+        features.append({"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [ring + ring[:1]]},
+                         "properties": {**common, "kind": "largest_disc", "center": [cx, cy], "radius": r,
+                                        "active": list(ws.disc["active"])}})
     return {"type": "FeatureCollection", "features": features,
             "casws": {"schema": "casws.result/1", "model": ws.model, "workspace": ws.workspace,
                       "area": ws.area, "complete": ws.complete, "missing": list(ws.missing)}}
@@ -153,6 +169,15 @@ def write_dxf(ws, path) -> None:
         if lp.points:
             msp.add_lwpolyline([(float(p.x), float(p.y)) for p in lp.points], format="xy", close=bool(lp.closed),
                                dxfattribs={"layer": lp.kind})
+    if ws.singular_loci:
+        doc.layers.add("singular_loci", color=6)
+        for curve in ws.singular_loci:
+            msp.add_lwpolyline([(float(p["x"]), float(p["y"])) for p in curve["points"]], format="xy",
+                               close=bool(curve["closed"]), dxfattribs={"layer": "singular_loci"})
+    if ws.disc:
+        doc.layers.add("largest_disc", color=3)
+        msp.add_circle(tuple(map(float, ws.disc["center"])), float(ws.disc["radius"]),
+                       dxfattribs={"layer": "largest_disc"})
     with atomic_path(path) as tmp:
         doc.saveas(tmp)
 

@@ -193,3 +193,24 @@ def test_singular_loci_need_kappa(tmp_path, capsys):
                     + "".join(f"  - {{name: l{i}, base: {b}, platform: P, min: 1, max: 5}}\n" for i, b in enumerate("ABC")))
     assert trace_main([str(four), "--singular-loci", "--quiet", "--out", str(tmp_path / "w.json")]) == 2
     assert "kappa is not defined" in capsys.readouterr().err
+
+
+def test_exports_carry_the_loci_and_the_disc(tmp_path):
+    """GeoJSON: a LineString per locus and the disc's polygon (its vertices at the radius); DXF: the
+    layers singular_loci and largest_disc (read back by ezdxf)."""
+    from casws.export import export
+    ws = casws.trace_workspace(load_model(IBEX), workspace="constant", phi=-math.pi / 6)
+    ws.singular_loci = singular_loci(load_model(IBEX), "constant", -math.pi / 6)
+    d = ws.largest_disc((0.0, 0.0))
+    doc = json.loads(export(ws, tmp_path / "w.geojson").read_text())
+    loci = [f for f in doc["features"] if f["properties"].get("kind") == "singular_locus"]
+    disc = [f for f in doc["features"] if f["properties"].get("kind") == "largest_disc"]
+    assert len(loci) == len(ws.singular_loci) and len(disc) == 1
+    ring = np.array(disc[0]["geometry"]["coordinates"][0])
+    assert np.allclose(np.hypot(ring[:, 0], ring[:, 1]), d["radius"], rtol=1e-12)
+    ezdxf = pytest.importorskip("ezdxf")
+    export(ws, tmp_path / "w.dxf")
+    msp = ezdxf.readfile(tmp_path / "w.dxf").modelspace()
+    assert len(msp.query('LWPOLYLINE[layer=="singular_loci"]')) == len(ws.singular_loci)
+    (circle,) = msp.query('CIRCLE[layer=="largest_disc"]')
+    assert circle.dxf.radius == pytest.approx(d["radius"], rel=1e-12)

@@ -244,3 +244,40 @@ def test_leg_name_kappa_is_reserved():
                   {"name": "l2", "base": "B", "platform": "P", "min": 1, "max": 5}]}
     with pytest.raises(ModelError, match="reserved"):
         model_from_dict(d)
+
+
+# ------------------------------------------------------------------ the gradient
+@pytest.mark.parametrize("method", ["chord", "ray"])
+def test_area_gradient_with_kappa_active(method):
+    """IBEX at phi = -30deg, |kappa| >= 0.2 cutting its three arms: the exact gradient, kappa.min's too,
+    within 2% of central differences of exact-grid areas (n = 800)."""
+    import casws
+    from casws.design import Design
+    from casws.gradient_check import grid_gradient
+    d = Design.from_file(MODELS / "ibex_3rpr.yaml", ["kappa.min", "l1.max", "base.C2.y"])
+    kw = {"workspace": "constant", "phi": -math.pi / 6}
+    ws = casws.trace_workspace(d.model, method=method, **kw)
+    assert ws.complete and sum("kappa.min" in p.active for lp in ws.loops for p in lp.points) > 20
+    g = ws.area_gradient(d)
+    fd = grid_gradient(d, n=800, **kw)
+    for k in d.keys:
+        assert g[k] == pytest.approx(fd[k]["fd"], rel=0.02), k
+
+
+def test_contain_the_largest_singularity_margin(tmp_path):
+    """casws.optimize on a model with kappa.min: the largest EPS whose workspace (IBEX at phi = -30deg)
+    still contains the disc of radius 0.1 about the origin is the least |kappa| over the disc, here
+    sampled on 21 circles of 3601 points (IPOPT; verified on the 10,000 test points)."""
+    from casws.optimize import run
+    region = tmp_path / "disc.yaml"
+    region.write_text("disc: {center: [0, 0], radius: 0.1}\n")
+    out = run(str(MODELS / "ibex_3rpr.yaml"), ["kappa.min=-90%:+2000%"], contain=region, objective="-kappa.min",
+              workspace="constant", phi=-math.pi / 6, solver="ipopt", out=tmp_path)
+    d = out.document
+    kappa = load_model(MODELS / "ibex_3rpr.yaml").functions["kappa"]
+    t = np.linspace(0, 2 * np.pi, 3601)
+    r = np.repeat(np.linspace(0, 0.1, 21), t.size)
+    pts = np.vstack([r * np.tile(np.cos(t), 21), r * np.tile(np.sin(t), 21)])
+    least = float(np.abs(np.asarray(kappa.map(pts.shape[1])(pts, np.full((1, pts.shape[1]), -math.pi / 6)))).min())
+    assert out.success and d["verification"]["inside"] == d["verification"]["test_points"] == 10000
+    assert d["optimum"]["kappa.min"] == pytest.approx(least, rel=1e-7)
