@@ -82,8 +82,8 @@ def largest_disc(ws, center, model=None, solver=None) -> dict:
     DiscError
         A centre outside the workspace, an incomplete or empty result, or no model.
     """
+    from .tracing.context import build
     from .tracing.options import TraceOptions
-    from .tracing.tracer import build
     model = model if model is not None else getattr(ws, "manipulator", None)
     if model is None:
         raise DiscError("the result carries no model: pass the model it was traced from")

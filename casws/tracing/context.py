@@ -14,7 +14,7 @@ from .options import TraceOptions
 from .runner import Runner
 from .state import TraceLog, TracePoint
 
-__all__ = ["ClassSpec", "Problems", "TraceContext"]
+__all__ = ["ClassSpec", "Problems", "TraceContext", "build"]
 
 
 @dataclass(frozen=True)
@@ -161,3 +161,24 @@ class TraceContext:
         if self.spec.fixed:
             out = tuple(n for n in out if not n.startswith("phi."))
         return out
+
+
+def build(model, method, solver, workspace, phi, phi_range, options: TraceOptions) -> TraceContext:
+    """The context of a trace of a class of a model (its membership, problems and runner)."""
+    from ..workspaces import check_spec, inclusive_model
+    # (a model without an orientation coordinate has one configuration per working point: its
+    # membership in every class is the maximal one's, class_window)
+    workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
+    nlp_model = model
+    if workspace == "inclusive" and inclusive_model(model, phi_range) is not None:
+        # the maximal workspace of the model with its orientation limits narrowed to the range
+        nlp_model = inclusive_model(model, phi_range)
+        membership = Membership(nlp_model, "maximal")
+    else:
+        membership = Membership(model, workspace, phi, phi_range)
+    fixed = workspace in ("constant", "total", "dextrous") and model.has_w
+    spec = ClassSpec(workspace, phi, phi_range, fixed)
+    runner = Runner(solver, options)
+    l = float(options.chord_length) if options.chord_length else model.length_scale / 20.0   # (4.2.4)
+    return TraceContext(model=nlp_model, spec=spec, membership=membership, problems=Problems.of(nlp_model, fixed),
+                        runner=runner, options=options, method=method, chord=l, log=TraceLog())

@@ -9,21 +9,18 @@ from dataclasses import replace
 import numpy as np
 
 from ..grid import default_bbox
-from ..membership import Membership
-from ..workspaces import check_spec, dextrous_empty, inclusive_model, orientation_record
+from ..workspaces import dextrous_empty, orientation_record
 from .checks import crossings, lattice_mismatches, segments_off_band
 from .chord import ChordFollower
 from .classify import classify
 from .components import components, near_contacts, stray_voids
-from .context import ClassSpec, Problems, TraceContext
+from .context import build
 from .loops import trace_loops, unexplained_verdict
 from .options import GUARANTEE_CELLS, METHODS, StopTrace, TraceOptions
 from .pockets import open_messages
 from .ray import RayFollower
 from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
-from .runner import Runner
-from .state import TraceLog
 from .thin import follow_thin
 
 __all__ = ["trace", "build", "default_chord", "GUARANTEE_CELLS"]
@@ -34,24 +31,6 @@ FOLLOWERS = {"chord": ChordFollower, "ray": RayFollower}
 #: classification's crossings).
 MAX_CHORDS = 400
 
-
-def build(model, method, solver, workspace, phi, phi_range, options: TraceOptions):
-    # (a model without an orientation coordinate has one configuration per working point: its
-    # membership in every class is the maximal one's, class_window)
-    workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
-    nlp_model = model
-    if workspace == "inclusive" and inclusive_model(model, phi_range) is not None:
-        # the maximal workspace of the model with its orientation limits narrowed to the range
-        nlp_model = inclusive_model(model, phi_range)
-        membership = Membership(nlp_model, "maximal")
-    else:
-        membership = Membership(model, workspace, phi, phi_range)
-    fixed = workspace in ("constant", "total", "dextrous") and model.has_w
-    spec = ClassSpec(workspace, phi, phi_range, fixed)
-    runner = Runner(solver, options)
-    l = float(options.chord_length) if options.chord_length else model.length_scale / 20.0   # (4.2.4)
-    return TraceContext(model=nlp_model, spec=spec, membership=membership, problems=Problems.of(nlp_model, fixed),
-                        runner=runner, options=options, method=method, chord=l, log=TraceLog())
 
 
 
