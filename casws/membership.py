@@ -182,6 +182,7 @@ class Membership:
     def __init__(self, model, workspace="maximal", phi=None, phi_range=None, tol=TOL):
         self.model = model
         self.workspace = workspace
+        self._spec = (workspace, phi, phi_range, tol)
         self.quantifier, self.window = class_window(model, workspace, phi, phi_range)
         self.tol = float(tol)
         self.scale = length_scale(model)
@@ -202,6 +203,13 @@ class Membership:
         lo_w, hi_w = self.window
         self.periodic = hi_w - lo_w >= _TWO_PI - 1e-15
         self._cache = {}
+
+    def without_kappa(self) -> "Membership":
+        """The membership of the same class without the singularity constraint (self without one)."""
+        if self.model.singularity is None:
+            return self
+        workspace, phi, phi_range, tol = self._spec
+        return Membership(self.model.replace(singularity=None), workspace, phi, phi_range, tol)
 
     # ------------------------------------------------------------- limits
     def limits(self, slack=0.0) -> _Limits:

@@ -70,6 +70,8 @@ class TraceContext:
     log : TraceLog
         What is missing.
     classification : Classification or None
+    widths : casws.tracing.widths.Widths or None
+        Where the boundary faces itself closer than a chord (the steps there are shorter).
     """
 
     model: object
@@ -82,6 +84,7 @@ class TraceContext:
     chord: float
     log: TraceLog = field(default_factory=TraceLog)
     classification: object = None
+    widths: object = None
 
     # ------------------------------------------------------------- sizes
     @property

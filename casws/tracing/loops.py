@@ -18,6 +18,7 @@ from ..geometry import dist_to_polyline, segment_distances, shoelace
 from .bifurcation import insert_bifurcations
 from .checks import winding_of
 from .options import GUARANTEE_CELLS, StopTrace
+from .widths import FRACTION
 from .refine import retrace_runs
 from .seeds import crossing_groups, seed_point
 from .state import TraceLoop
@@ -29,30 +30,15 @@ __all__ = ["Crossings", "trace_loops", "near_unexplained", "below_guarantee", "u
 class Crossings:
     """The classification's crossings and which of them the traced loops explain."""
 
-    def __init__(self, cls):
+    def __init__(self, cls, widths=None):
         ins, outs = cls.crossings()
         self.ins, self.outs = ins, outs
         self.mid = 0.5 * (ins + outs)
         self.h = cls.h
         self.groups = crossing_groups(self.mid, cls.h)
         self.failed = np.zeros(len(self.mid), bool)      # seeds that gave nothing: not tried again
-
-    def gap(self, g, cap) -> float:
-        """The least distance from the crossings of group ``g`` to those of any other group, or
-        ``cap`` when that is farther: the width of a narrow band or gap between two boundary
-        curves (a kappa band between two components, a thin void), which a chord as long must not
-        step across."""
-        mine = self.groups == g
-        P, Q = self.mid[mine], self.mid[~mine]
-        if len(P) == 0 or len(Q) == 0:
-            return float(cap)
-        lo, hi = P.min(axis=0) - cap, P.max(axis=0) + cap
-        Q = Q[np.all((Q >= lo) & (Q <= hi), axis=1)]
-        best = float(cap)
-        for k in range(0, len(Q), 512):
-            d = np.hypot(P[:, None, 0] - Q[None, k:k + 512, 0], P[:, None, 1] - Q[None, k:k + 512, 1])
-            best = min(best, float(d.min()))
-        return best
+        # where the boundary faces itself (:mod:`.widths`), in the crossings' order; inf: nowhere
+        self.width = np.full(len(self.mid), np.inf) if widths is None else widths.of_crossings()
 
     def near(self, xy, closed=True, sel=None):
         """Mask of the crossings (or of those in ``sel``) within 1.5 h of the polyline."""
@@ -89,7 +75,7 @@ def trace_loops(ctx, follower, loops):
     (:class:`.options.StopTrace`) keeps them.  Returns the loops and the crossings.
     """
     cls = ctx.classification
-    cr = Crossings(cls)
+    cr = Crossings(cls, getattr(ctx, "widths", None))
     mark = ctx.log.checkpoint()
     for _ in range(ctx.options.max_loops):
         un = cr.unexplained(loops)
@@ -188,10 +174,9 @@ def _trace_one(ctx, follower, cr, k, loops):
     ext = np.ptp(cr.mid[g], axis=0) if g.sum() > 1 else np.zeros(2)
     size = float(np.hypot(*ext)) + cr.h
     l = min(ctx.chord, max(size / 8.0, cr.h))          # a loop smaller than the chord: a shorter one
-    # another boundary curve closer than the chord (across a band or gap narrower than it): a chord
-    # short enough that the scan of its circle does not find the first member on the far side
-    l = min(l, max(cr.gap(cr.groups[k], 2.5 * l) / 2.5, cr.h))
-    steps = min(ctx.options.k_max, int(4 * g.sum() * cr.h / l) + 50)
+    # where the boundary faces itself closer than that the steps are shorter (:mod:`.widths`)
+    least = max(cr.h, min(l, FRACTION * float(cr.width[g].min())))
+    steps = min(ctx.options.k_max, int(4 * g.sum() * cr.h / least) + 50)
     lctx = replace(ctx, chord=l)
     seed = seed_point(lctx, cr.ins[k], cr.outs[k])
 

@@ -22,6 +22,7 @@ from .ray import RayFollower
 from .refine import collapse_spikes, densify
 from .repair import merge_slits, repair
 from .thin import follow_thin
+from .widths import FRACTION, kappa_widths
 
 __all__ = ["trace", "build", "default_chord", "GUARANTEE_CELLS"]
 
@@ -69,7 +70,8 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
     except ValueError:
         return _result(ctx, model, [], orient, t0, empty="the legs' reaches do not intersect")
     cls = classify(ctx.membership, box, resolution=options.resolution, budget=options.budget)
-    ctx = replace(ctx, classification=cls, chord=default_chord(ctx, cls))
+    chord = default_chord(ctx, cls)
+    ctx = replace(ctx, classification=cls, chord=chord, widths=kappa_widths(cls, ctx.membership, chord / FRACTION))
     ctx.progress(f"classified: {len(cls.status)} cells, {cls.evaluations} membership tests, h = {cls.h:.4g}")
     if cls.empty:
         return _result(ctx, model, [], orient, t0, empty="every cell of the legs' reach is certified outside")

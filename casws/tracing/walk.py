@@ -76,6 +76,13 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
                 local = None             # past the narrow feature: the walk's own chord again
             else:
                 sctx = local[0]
+        widths = getattr(ctx, "widths", None)
+        if widths is not None:
+            # the boundary faces itself closer than the chord here (:mod:`.widths`): a shorter step
+            lw = widths.chord(cur.u, sctx.chord)
+            if lw < sctx.chord:
+                sctx = replace(sctx, chord=lw)
+                shortest = min(shortest, lw)
         try:
             new, state = follower.step(sctx, cur, state)
         except StopTrace as exc:
