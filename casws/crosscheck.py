@@ -162,9 +162,9 @@ def main(argv=None) -> int:
         ap.add_argument("--method", choices=("chord", "ray"), default="chord")
         ap.add_argument("--out", required=True, metavar="DIR", help="folder for crosscheck.json and crosscheck.md")
         args = ap.parse_args(argv)
-        from .model import load_model
+        from .model import load_model, planar
         try:
-            model = load_model(args.model)
+            model = planar(load_model(args.model))
         except ModelError as exc:
             return cli_error(exc)
         res = crosscheck(model, method=args.method)

@@ -259,14 +259,14 @@ class Design:
     """
 
     def __init__(self, data, keys, source="<dict>", _params=None):
-        from .model import model_from_dict
+        from .model import model_from_dict, planar
         self.source = str(source)
         self.data = data
         if _params is None:
             keys = list(keys)
             if not keys:
                 raise ModelError(self.source, "--vary", "declare at least one design parameter")
-            model_from_dict(data, source=self.source)              # the file's own errors first
+            planar(model_from_dict(data, source=self.source))      # the file's own errors first
             params, seen = [], {}
             for key in keys:
                 if not isinstance(key, str) or not key.strip():
@@ -288,9 +288,9 @@ class Design:
         and validated as a model first)."""
         import copy
         from .fileio import MODEL_BYTES, load_yaml
-        from .model import model_from_dict
+        from .model import model_from_dict, planar
         data = load_yaml(path, MODEL_BYTES)
-        model_from_dict(copy.deepcopy(data), source=str(path))
+        planar(model_from_dict(copy.deepcopy(data), source=str(path)))
         return cls(data, keys, source=str(path))
 
     # ---------------------------------------------------------------- sizes

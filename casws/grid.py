@@ -486,7 +486,7 @@ def _main(argv=None) -> int:
     import sys
     from .errors import ArgumentParser, ModelError, cli_error
     from .errors import protect_negative_values
-    from .model import load_model
+    from .model import load_model, planar
     from .workspaces import CLASS_OPTIONS, add_class_arguments, class_arguments
 
     ap = ArgumentParser(prog="python -m casws.grid",
@@ -510,7 +510,7 @@ def _main(argv=None) -> int:
     except ValueError as exc:
         return cli_error(exc)
     try:
-        model = load_model(args.model)
+        model = planar(load_model(args.model))
     except ModelError as exc:
         return cli_error(exc)
     try:

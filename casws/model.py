@@ -8,7 +8,8 @@ later (:mod:`casws.manipulator` lists them; its names are imported from here
 too).
 
 Run ``python -m casws.model MODEL.yaml [--pose X Y PHI]`` for a summary or
-the legs, margins, feasibility and det A at one pose.
+the legs, margins, feasibility and det A at one pose; a spatial model (three coordinates
+per joint, :mod:`casws.spatial`) takes ``--pose X Y Z ROLL PITCH YAW``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from .manipulator import (Geometry, JointLimit, Leg, Manipulator, Singularity, c
                           triangle_vertices)
 
 __all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
-           "triangle_vertices", "triangle_bc", "main"]
+           "planar", "planar_model_files", "triangle_vertices", "triangle_bc", "main"]
 
 TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation",
             "singularity"}
@@ -58,6 +59,31 @@ def load_model(path) -> "Manipulator":
     return model_from_dict(load_yaml(path, MODEL_BYTES), source=str(path))
 
 
+def planar(model):
+    """``model``, for the commands that take planar models; a spatial model (:mod:`casws.spatial`)
+    raises ModelError, which they report in one line."""
+    if isinstance(model, Manipulator):
+        return model
+    raise ModelError(model.source, "base", "three coordinates per joint make a spatial model, which this command "
+                                           "does not take (casws.spatial has its planes)")
+
+
+def planar_model_files(folder) -> list:
+    """The model files ``*.yaml`` of ``folder``, sorted, without the spatial ones (three
+    coordinates per joint, :mod:`casws.spatial`), which the planar commands do not take; a file
+    that does not read stays, for its loader to report."""
+    from pathlib import Path
+    out = []
+    for path in sorted(Path(folder).glob("*.yaml")):
+        try:
+            spatial = _dimension(str(path), load_yaml(path, MODEL_BYTES)) == 3
+        except ModelError:
+            spatial = False
+        if not spatial:
+            out.append(path)
+    return out
+
+
 def _num(src, key, value, *, positive=False):
     try:
         x = parse_number(value)
@@ -70,10 +96,13 @@ def _num(src, key, value, *, positive=False):
     return x
 
 
-def _point(src, key, value):
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ModelError(src, key, f"must be a point [x, y] of two finite numbers, got {value!r}")
-    return (_num(src, f"{key}[0]", value[0]), _num(src, f"{key}[1]", value[1]))
+_POINT_FORM = {2: "[x, y] of two", 3: "[x, y, z] of three"}
+
+
+def _point(src, key, value, dim=2):
+    if not isinstance(value, (list, tuple)) or len(value) != dim:
+        raise ModelError(src, key, f"must be a point {_POINT_FORM[dim]} finite numbers, got {value!r}")
+    return tuple(_num(src, f"{key}[{k}]", value[k]) for k in range(dim))
 
 
 def _mapping(src, key, value, allowed=None, required=()):
@@ -91,7 +120,7 @@ def _mapping(src, key, value, allowed=None, required=()):
     return value
 
 
-def _joints(src, key, value):
+def _joints(src, key, value, dim=2):
     _mapping(src, key, value)
     if not value:
         raise ModelError(src, key, "must name at least one joint")
@@ -99,7 +128,7 @@ def _joints(src, key, value):
     for name, pt in value.items():
         if not isinstance(name, str) or not JOINT_RE.match(name):
             raise ModelError(src, f"{key}.{name}", "joint names must be identifiers (letters, digits, '_')")
-        out[name] = _point(src, f"{key}.{name}", pt)
+        out[name] = _point(src, f"{key}.{name}", pt, dim)
     return out
 
 
@@ -133,6 +162,9 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     src = str(source)
     if data is None:
         raise ModelError(src, "(file)", "is empty")
+    if _dimension(src, data) == 3:
+        from .spatial.model import spatial_model_from_dict       # not at import: it imports this module
+        return spatial_model_from_dict(data, src)
     _mapping(src, "(top level)", data, TOP_KEYS, required=("name", "base", "legs"))
     name, desc = _name_and_description(src, data)
     base = _joints(src, "base", data["base"])
@@ -148,6 +180,23 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     return Manipulator(name=name, description=desc, source=src, base=base, platform=platform,
                        legs=tuple(legs), joint_limits=tuple(limits), orientation=orientation, has_w=has_w,
                        singularity=singularity)
+
+
+def _dimension(src, data) -> int:
+    """3 when every joint of ``base`` and ``platform`` has three coordinates (a spatial model,
+    :mod:`casws.spatial`), else 2; joints of both kinds raise, at the first one that differs from
+    most of them (malformed joints are left to the validation that follows)."""
+    if not isinstance(data, dict):
+        return 2
+    joints = [(f"{side}.{n}", pt) for side in ("base", "platform") if isinstance(data.get(side), dict)
+              for n, pt in data[side].items() if isinstance(pt, (list, tuple)) and len(pt) in (2, 3)]
+    dims = [len(pt) for _, pt in joints]
+    if 3 not in dims or 2 not in dims:
+        return 3 if dims and 2 not in dims else 2
+    major = 3 if dims.count(3) > dims.count(2) else 2 if dims.count(2) > dims.count(3) else dims[0]
+    key, pt = next((k, p) for k, p in joints if len(p) != major)
+    raise ModelError(src, key, f"must be a point {_POINT_FORM[major]} finite numbers, as the model's other "
+                               f"joints (2 and 3 coordinates do not mix), got {pt!r}")
 
 
 def _name_and_description(src, data):
@@ -284,20 +333,25 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
-    """``python -m casws.model MODEL.yaml [--pose X Y PHI]``."""
+    """``python -m casws.model MODEL.yaml [--pose X Y PHI | --pose X Y Z ROLL PITCH YAW]``."""
     ap = ArgumentParser(prog="python -m casws.model", description="Inspect a casws manipulator model.")
     ap.add_argument("model", help="model YAML file")
-    ap.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"),
-                    help="print legs, margins, feasibility, det A and kappa at this pose as JSON "
-                         "(PHI in radians, or with a trailing 'deg'; ignored without orientation)")
-    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 3}))
+    ap.add_argument("--pose", nargs="+", metavar="VALUE",
+                    help="print legs, margins, feasibility (det A and kappa for a planar model) at this pose "
+                         "as JSON: X Y PHI (PHI ignored without orientation), or X Y Z ROLL PITCH YAW for a "
+                         "spatial model (angles in radians, or with a trailing 'deg')")
+    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 6}))
     try:
         model = load_model(args.model)
         if args.pose is None:
             print(model.summary())
             return 0
+        names = getattr(model, "pose_names", ("X", "Y", "PHI"))
+        if len(args.pose) != len(names):
+            raise ModelError("--pose", " ".join(names), f"takes {len(names)} values for this model, "
+                                                        f"got {len(args.pose)}")
         vals = []
-        for name, text in zip(("X", "Y", "PHI"), args.pose):
+        for name, text in zip(names, args.pose):
             try:
                 val = parse_number(text)
             except ExprError as exc:

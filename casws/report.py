@@ -272,15 +272,15 @@ def main(argv=None) -> int:
         if args.workers is not None and args.workers < 1:
             return cli_error(f"--workers: must be a positive integer, got {args.workers}")
         from .interrupt import Interrupt, shared_flag
-        from .model import load_model
+        from .model import load_model, planar, planar_model_files
         from .trace import check_time_limit
-        stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
+        stems = args.models or [p.stem for p in planar_model_files(ROOT / "models")]
         out = Path(args.out)
         paths = [ROOT / "models" / f"{stem}.yaml" if not stem.endswith(".yaml") else Path(stem) for stem in stems]
         try:                     # bad input before any work, one line
             check_time_limit(args.time_limit)
             for path in paths:
-                load_model(path)
+                planar(load_model(path))
             prev = previous_seconds(out)
         except (ModelError, ValueError) as exc:
             return cli_error(exc)

@@ -292,11 +292,11 @@ def run_sweep(model, vary, *, method="chord", solver="lfopc", workspace="maximal
         Bad ``workers``, ``dask`` or ``workspace``.
     """
     from .fileio import MODEL_BYTES, load_yaml
-    from .model import model_from_dict
+    from .model import model_from_dict, planar
     _check_arguments(method, workspace, solver, workers, options)
     src = str(model)
     data = load_yaml(src, MODEL_BYTES)                 # read once, under the limits of casws.fileio
-    base_model = model_from_dict(copy.deepcopy(data), source=src)     # validates it, with its messages
+    base_model = planar(model_from_dict(copy.deepcopy(data), source=src))     # validates it, with its messages
     varies = _varies(vary, data, src)
     try:
         workspace, phi, phi_range = check_spec(workspace, phi, phi_range)

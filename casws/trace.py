@@ -151,7 +151,7 @@ def _extras_error(args, model, workspace, phi, phi_range) -> str:
 
 def _run(args, plotter) -> int:
     """Load the model, trace, write; the exit status."""
-    from .model import load_model
+    from .model import load_model, planar
     from .workspaces import class_arguments
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)
@@ -167,7 +167,7 @@ def _run(args, plotter) -> int:
             design = Design.from_file(model_path, [k for k in args.gradient.split(",")])
             model = design.model
         else:
-            model = load_model(model_path)
+            model = planar(load_model(model_path))
     except (ModelError, ValueError) as exc:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:

@@ -28,6 +28,7 @@ import numpy as np
 
 import casws
 from casws.grid import grid_workspace
+from casws.model import planar_model_files
 from casws.report import _densify, directed_hausdorff
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,7 +103,7 @@ def main(argv=None) -> int:
                                            if r["method"].startswith("chord/")}
         summarize(out)
         return 0
-    stems = sorted(p.stem for p in (ROOT / "models").glob("*.yaml")) if args.models == ["all"] else args.models
+    stems = [p.stem for p in planar_model_files(ROOT / "models")] if args.models == ["all"] else args.models
     out = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                        "python": platform.python_version()}, "models": []}
     print(f"{'model':24s} {'method':14s} {'seconds':>9s} {'area err':>9s} {'Hausdorff':>10s}")

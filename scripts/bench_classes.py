@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import casws
+from casws.model import planar_model_files
 from casws.grid import grid_workspace
 from casws.report import CLASS_BISECTIONS, class_choice, class_grid_n
 
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
                     help="bisections per grid crossing (default: the report's, %(default)s)")
     ap.add_argument("--out", default="bench_classes.json")
     args = ap.parse_args(argv)
-    stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
+    stems = args.models or [p.stem for p in planar_model_files(ROOT / "models")]
     rows = []
     print(f"{'model':28s} {'class':9s} {'choice':>6s} {'grid s':>6s} {'trace s':>7s} {'g cpu':>6s} {'t cpu':>6s} {'diff':>9s} "
           f"{'comp':>5s} {'voids':>5s} complete")

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 
 import casws  # noqa: E402
+from casws.model import planar_model_files  # noqa: E402
 import campaign_check as cc  # noqa: E402
 
 
@@ -34,7 +35,7 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", type=int, default=400)
     ap.add_argument("--out", default="compare_reference.json")
     args = ap.parse_args(argv)
-    stems = args.models or sorted(p.stem for p in (ROOT / "models").glob("*.yaml"))
+    stems = args.models or [p.stem for p in planar_model_files(ROOT / "models")]
     rows = []
     for stem in stems:
         model = casws.load_model(ROOT / "models" / f"{stem}.yaml")

@@ -20,12 +20,12 @@ import pytest
 
 import casws
 from casws.errors import ModelError
-from casws.model import load_model, main
+from casws.model import load_model, main, planar_model_files
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "models"
 
-MODEL_FILES = sorted(MODELS.glob("*.yaml"))
+MODEL_FILES = planar_model_files(MODELS)       # the spatial ones: tests/test_spatial_model.py
 HAUG_FILES = sorted(MODELS.glob("haug_*.yaml"))
 TWO_LEG_FILES = sorted(MODELS.glob("two_leg_*.yaml"))
 MERLET_FILES = sorted(MODELS.glob("merlet_*.yaml"))

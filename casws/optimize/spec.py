@@ -178,10 +178,10 @@ def build_spec(model, vary, objective="area", constraints=()) -> Spec:
     """
     import copy
     from ..fileio import MODEL_BYTES, load_yaml
-    from ..model import model_from_dict
+    from ..model import model_from_dict, planar
     src = str(model)
     data = load_yaml(src, MODEL_BYTES)
-    model_from_dict(copy.deepcopy(data), source=src)  # the file's own errors first
+    planar(model_from_dict(copy.deepcopy(data), source=src))  # the file's own errors first
     if not vary:
         raise ModelError("--vary", "(none)", "give at least one KEY=LO:HI")
     parsed = [parse_bounds(v, data, src) for v in vary]

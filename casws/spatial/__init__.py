@@ -1,0 +1,61 @@
+"""Spatial (Gough-Stewart) platforms: the model, its graphs, exact membership and the NLPs of
+the planes a tracer sees (issue 24, its first layers).
+
+Data flow::
+
+    YAML (three coordinates per joint) -> casws.model.model_from_dict -> spatial.model
+      -> SpatialManipulator (CasADi graphs of the pose)
+      -> Plane = slice_plane(model, z, R) | orientation_plane(model, position, yaw)
+           membership (exact, numpy), problems (chord, ray, nearest, bifurcation NLPs)
+
+Modules: ``model`` (format and validation), ``manipulator`` (:class:`SpatialManipulator`,
+its Functions, margins and NLP rows), ``kinematics`` (rotation and segment distance, written
+once for numpy and CasADi), ``membership`` (the two planes' exact membership and slack
+certificates), ``problems`` (the NLPs), ``plane`` (:class:`Plane` and its factories).
+
+The pose and the constraints
+----------------------------
+The pose is (x, y, z, roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll); the platform
+joint of leg i is ``J_i = P + R p_i``, its leg vector ``d_i = J_i - b_i``.  Constraint
+families (names as in :mod:`.manipulator`): leg lengths ``l.min``/``l.max``, joint cones
+``cone<k>.base``/``cone<k>.platform`` (the angle between d_i and the cone's axis, a platform
+axis turned by R), leg interference ``clear<i>_<j>`` (the two legs' segments b_i-J_i keep
+the leg diameter D apart) and orientation limits ``roll.*``, ``pitch.*``, ``yaw.*``.
+
+Planes
+------
+A spatial workspace is traced one plane at a time, and a plane is two traced coordinates
+with the four others fixed:
+
+* a slice z = Z of the constant-orientation workspace at a fixed R: points (x, y);
+* the orientation workspace at a fixed position and yaw: points (roll, pitch), radians,
+  on the principal range roll in [-pi, pi], pitch in [-pi/2, pi/2].
+
+A point of a plane is then a whole pose: there is no hidden coordinate for the NLP to
+choose (the planar tracer's ``has_w = False`` path), so membership is a conjunction of
+closed-form tests at one pose, exact, and the NLPs' variables are the two coordinates
+(plus the separating planes of interference).  Its slack certificate (:mod:`.membership`)
+bounds how far each constraint can change over a displacement r in the plane: the platform
+joints move by r in a slice, by r |p_i| in the orientation plane (there the angular speed
+of R equals the speed in (roll, pitch), since Ry(pitch) e_x is orthogonal to e_y).
+
+The NLPs
+--------
+The chord, ray and nearest problems are those of :mod:`casws.problems` (the same objective,
+parameters and named rows, lengths scaled by L) in the plane's coordinates, the plane's
+fixed values and the model's numbers as parameters ``fixed`` and ``design`` (one kernel
+for every plane of one kind and every design of one structure).  Leg interference enters
+them as a separating plane (n, c) per pair of legs that can interfere in the plane: legs
+keep D apart exactly when some plane has both joints of one leg D/2 on one side and both
+of the other D/2 on the other side, smooth rows of (u, n, c) whose feasible set is the
+true one, so that a boundary point is on the exact boundary (:mod:`.problems` says why
+this and not the segment parameters as variables).  The bifurcation least squares uses the
+exact (C^1) segment distance and the plane's two coordinates only.
+"""
+
+from __future__ import annotations
+
+from .manipulator import SpatialManipulator
+from .model import spatial_model_from_dict
+
+__all__ = ["SpatialManipulator", "spatial_model_from_dict"]
