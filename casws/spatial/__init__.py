@@ -56,6 +56,7 @@ exact (C^1) segment distance and the plane's two coordinates only.
 from __future__ import annotations
 
 from .manipulator import SpatialManipulator
+from .membership import OrientationMembership, SliceMembership
 from .model import spatial_model_from_dict
 
-__all__ = ["SpatialManipulator", "spatial_model_from_dict"]
+__all__ = ["SpatialManipulator", "spatial_model_from_dict", "SliceMembership", "OrientationMembership"]
