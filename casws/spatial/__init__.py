@@ -58,5 +58,7 @@ from __future__ import annotations
 from .manipulator import SpatialManipulator
 from .membership import OrientationMembership, SliceMembership
 from .model import spatial_model_from_dict
+from .plane import Plane, orientation_plane, slice_plane
 
-__all__ = ["SpatialManipulator", "spatial_model_from_dict", "SliceMembership", "OrientationMembership"]
+__all__ = ["SpatialManipulator", "spatial_model_from_dict", "Plane", "slice_plane", "orientation_plane",
+           "SliceMembership", "OrientationMembership"]

@@ -11,10 +11,10 @@
   segments minus the leg diameter D (length);
 * orientation limits ``roll.min``, ``roll.max``, ``pitch.*``, ``yaw.*`` (angle), those given.
 
-:func:`margins` gives these exact margins; :func:`rows` the smooth rows the NLPs impose
-instead, with the same zero sets (:mod:`casws.spatial.problems`): a cone as
-``(cos angle - cos max) / sin max``, an interference pair as a separating plane
-(:mod:`casws.spatial.problems`).  Both are written once against an operations table
+:func:`margins` gives these exact margins; :func:`rows` the rows the NLPs impose instead,
+with the same zero sets (:mod:`casws.spatial.problems`): a cone as
+``(cos angle - cos max) / sin max`` (smooth where the leg is along the axis), an interference
+pair as its distance minus D or as a separating plane.  Both are written once against an operations table
 (:mod:`casws.spatial.kinematics`), so the numpy membership evaluates the same lines.
 """
 
@@ -142,13 +142,14 @@ def margins(model, pose, geo, ops) -> list:
     return out
 
 
-def rows(model, pose, geo, sep, pairs, angles=ANGLES, ops=K.CASADI):
+def rows(model, pose, geo, pairs, angles=ANGLES, ops=K.CASADI, sep=None):
     """The NLP rows, >= 0 when satisfied, with their names and units (unscaled).
 
     Legs as :func:`margins`; a cone as ``(a . d / |d| - cos max) / sin max`` (its zero set is
     the cone, its value max - angle to first order there, and it is smooth where d is along
-    the axis, where the angle is not); per pair ``(i, j)`` of ``pairs`` with its separating
-    plane ``sep[k] = (n, c)``: ``n . x - c - D/2`` at both joints of leg i (rows
+    the axis, where the angle is not); a pair ``(i, j)`` of ``pairs`` as its exact segment
+    distance minus D (``clear<i>_<j>``, as :func:`margins`), or, given its separating plane
+    ``sep[k] = (n, c)``, as ``n . x - c - D/2`` at both joints of leg i (rows
     ``clear<i>_<j>.b<i>``, ``.p<i>``), ``c - n . x - D/2`` at those of leg j, and
     ``(1 - |n|^2) / 2`` (``.n``, unit ``"none"``: an equality, |n| = 1); orientation limits of
     ``angles`` only.
@@ -166,8 +167,15 @@ def rows(model, pose, geo, sep, pairs, angles=ANGLES, ops=K.CASADI):
         names.append(c.name)
         units.append("angle")
     half = 0.5 * geo.diameter
-    for (i, j), (n, cc) in zip(pairs, sep):
+    for k, (i, j) in enumerate(pairs):
         tag = f"clear{i + 1}_{j + 1}"
+        if sep is None:
+            f, _, _ = K.segment_distance_sq(geo.base[i], J[i], geo.base[j], J[j], ops)
+            g.append(ops.sqrt(f) - geo.diameter)
+            names.append(tag)
+            units.append("length")
+            continue
+        n, cc = sep[k]
         g += [K.dot(n, geo.base[i]) - cc - half, K.dot(n, J[i]) - cc - half,
               cc - K.dot(n, geo.base[j]) - half, cc - K.dot(n, J[j]) - half, 0.5 * (1.0 - K.dot(n, n))]
         names += [f"{tag}.b{i + 1}", f"{tag}.p{i + 1}", f"{tag}.b{j + 1}", f"{tag}.p{j + 1}", f"{tag}.n"]
@@ -280,8 +288,9 @@ class SpatialManipulator:
 
         ``rotation(pose) -> R`` (3 x 3), ``joints(pose) -> pts`` (3 x legs: each leg's
         platform joint), ``legs(pose) -> d`` (3 x legs), ``ik(pose) -> v``,
-        ``margins(pose) -> m`` (:attr:`constraint_names`), ``rows(pose, sep) -> g`` (the NLP
-        rows of :func:`rows` for every pair, ``sep`` = (n, c) per pair).
+        ``margins(pose) -> m`` (:attr:`constraint_names`), ``rows(pose) -> g`` (the NLP rows
+        of :func:`rows`, :attr:`row_names`) and ``plane_rows(pose, sep) -> g`` (the same with
+        a separating plane ``sep`` = (n, c) per pair, :attr:`plane_row_names`).
         """
         pose = ca.SX.sym("pose", 6)
         q = [pose[k] for k in range(6)]
@@ -290,7 +299,6 @@ class SpatialManipulator:
         col = lambda vs: ca.horzcat(*[ca.vertcat(*v) for v in vs])           # noqa: E731
         sep = ca.SX.sym("sep", 4 * len(self.pairs))
         planes = [((sep[4 * k], sep[4 * k + 1], sep[4 * k + 2]), sep[4 * k + 3]) for k in range(len(self.pairs))]
-        g, _, _ = rows(self, q, geo, planes, self.pairs)
         F = ca.Function
         return {
             "rotation": F("rotation", [pose], [ca.vertcat(*[ca.horzcat(*r) for r in R])], ["pose"], ["R"]),
@@ -298,14 +306,21 @@ class SpatialManipulator:
             "legs": F("legs", [pose], [col(d)], ["pose"], ["d"]),
             "ik": F("ik", [pose], [ca.vertcat(*[K.norm(di, K.CASADI) for di in d])], ["pose"], ["v"]),
             "margins": F("margins", [pose], [ca.vertcat(*margins(self, q, geo, K.CASADI))], ["pose"], ["m"]),
-            "rows": F("rows", [pose, sep], [ca.vertcat(*g)], ["pose", "sep"], ["g"]),
+            "rows": F("rows", [pose], [ca.vertcat(*rows(self, q, geo, self.pairs)[0])], ["pose"], ["g"]),
+            "plane_rows": F("plane_rows", [pose, sep], [ca.vertcat(*rows(self, q, geo, self.pairs, sep=planes)[0])],
+                            ["pose", "sep"], ["g"]),
         }
 
     @cached_property
     def row_names(self) -> tuple:
-        """The names of ``functions["rows"]``'s outputs (every pair)."""
-        q, sep = [0.0] * 6, [((0.0, 0.0, 0.0), 0.0)] * len(self.pairs)
-        return tuple(rows(self, q, self.geometry, sep, self.pairs, ops=K.NUMPY)[1])
+        """The names of ``functions["rows"]``'s outputs."""
+        return tuple(rows(self, [0.0] * 6, self.geometry, self.pairs, ops=K.NUMPY)[1])
+
+    @cached_property
+    def plane_row_names(self) -> tuple:
+        """The names of ``functions["plane_rows"]``'s outputs (every pair)."""
+        sep = [((0.0, 0.0, 1.0), 0.0)] * len(self.pairs)
+        return tuple(rows(self, [0.0] * 6, self.geometry, self.pairs, ops=K.NUMPY, sep=sep)[1])
 
     def legs_at(self, *pose) -> np.ndarray:
         """Leg lengths at a pose (x, y, z, roll, pitch, yaw)."""
