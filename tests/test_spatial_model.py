@@ -124,13 +124,16 @@ def test_rotation_order_and_joints():
 def test_functions_are_named():
     m = load("nategh_agheli_interference")
     f = m.functions
-    assert sorted(f) == ["ik", "joints", "legs", "margins", "rotation", "rows"]
+    assert sorted(f) == ["ik", "joints", "legs", "margins", "plane_rows", "rotation", "rows"]
     for name, F in f.items():
         assert F.name() == name
-        assert F.name_in() == (["pose", "sep"] if name == "rows" else ["pose"])
+        assert F.name_in() == (["pose", "sep"] if name == "plane_rows" else ["pose"])
     assert f["margins"].size1_out(0) == len(m.constraint_names) == 6 * 2 + 15
-    assert f["rows"].size1_out(0) == len(m.row_names) == 12 + 15 * 5
-    assert m.row_names[12:17] == ("clear1_2.b1", "clear1_2.p1", "clear1_2.b2", "clear1_2.p2", "clear1_2.n")
+    assert m.row_names == m.constraint_names          # no cone and no orientation limit: the same rows
+    assert f["plane_rows"].size1_out(0) == len(m.plane_row_names) == 12 + 15 * 5
+    assert m.plane_row_names[12:17] == ("clear1_2.b1", "clear1_2.p1", "clear1_2.b2", "clear1_2.p2", "clear1_2.n")
+    pose = np.array([20.0, -30.0, 700.0, 0.1, -0.05, 0.2])
+    assert np.asarray(f["rows"](pose)).ravel() == pytest.approx(np.asarray(f["margins"](pose)).ravel(), abs=1e-9)
 
 
 def test_immutable():

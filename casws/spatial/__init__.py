@@ -45,12 +45,21 @@ The chord, ray and nearest problems are those of :mod:`casws.problems` (the same
 parameters and named rows, lengths scaled by L) in the plane's coordinates, the plane's
 fixed values and the model's numbers as parameters ``fixed`` and ``design`` (one kernel
 for every plane of one kind and every design of one structure).  Leg interference enters
-them as a separating plane (n, c) per pair of legs that can interfere in the plane: legs
-keep D apart exactly when some plane has both joints of one leg D/2 on one side and both
-of the other D/2 on the other side, smooth rows of (u, n, c) whose feasible set is the
-true one, so that a boundary point is on the exact boundary (:mod:`.problems` says why
-this and not the segment parameters as variables).  The bifurcation least squares uses the
-exact (C^1) segment distance and the plane's two coordinates only.
+them, for the pairs that can come within D in the plane (a certified grid test), as the
+exact distance of the two legs' segments minus D: the true boundary, so a boundary point
+lies exactly on it, and C^1 in the pose (analytic away from the curves where a closest
+point passes between a joint and the inside of a leg).  The distance changes slowly with
+the pose where two legs move together (0.04 mm per mm in low slices), so each pair's row
+is scaled to a gradient of about 1, without which LFOPC's penalty holds a chord's point
+too weakly.  :mod:`.problems` records why this and not the issue's alternatives: segment
+parameters as NLP variables are a relaxation, and separating planes (kept as
+``interference="plane"``, exact and smooth, IPOPT agrees) made LFOPC's chords fail.  The
+bifurcation least squares weights the squared rows of an active set.
+
+What the tracer does not have yet
+---------------------------------
+A :class:`.plane.Plane` is the seam of ``design/plane-seams.md``; the tracer does not take
+it yet (casws.tracing reads ``ctx.model``, ``Membership`` and ``Problems.of``).
 """
 
 from __future__ import annotations
