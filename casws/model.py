@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import sys
 import warnings
 
@@ -25,24 +24,19 @@ from .expr import ExprError, parse_number
 from .fileio import MODEL_BYTES, load_yaml
 from .manipulator import (Geometry, JointLimit, Leg, Manipulator, Singularity, can_be_singular, triangle_bc,
                           triangle_vertices)
+from .modelcheck import (dimension as _dimension, joints as _joints, legs as _legs, mapping as _mapping,
+                         name_and_description as _name_and_description, number as _num)
 
 __all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
            "planar", "planar_model_files", "triangle_vertices", "triangle_bc", "main"]
 
 TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation",
             "singularity"}
-LEG_KEYS = {"name", "base", "platform", "min", "max"}
 LIMIT_KEYS = {"leg", "at", "min", "max"}
 TRIANGLE_KEYS = {"r1", "r2", "r3", "mu", "working_point"}
 TRIANGLE_WP = ("centroid", "A", "B", "C")
 SINGULARITY_KEYS = {"min", "sign"}
 SINGULARITY_SIGNS = ("positive", "negative")
-NAME_RE = re.compile(r"^[A-Za-z0-9-]+$")
-JOINT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-# Leg names prefix the constraint names "<leg>.min"/"<leg>.max"; these would collide with
-# the joint angle constraints xi<i>.*, zeta<i>.*, the orientation limits phi.*, the singularity
-# constraint kappa.min and the NLP rows ray.*, chord.*.
-RESERVED_LEG_RE = re.compile(r"^(?:(?:xi|zeta)[0-9]+|phi|kappa|ray|chord)$")
 # r2 of a triangle is only a check of the vertices built from r1, r3, mu.
 TRIANGLE_WARN, TRIANGLE_REJECT = 1e-3, 1e-2
 
@@ -81,54 +75,6 @@ def planar_model_files(folder) -> list:
             spatial = False
         if not spatial:
             out.append(path)
-    return out
-
-
-def _num(src, key, value, *, positive=False):
-    try:
-        x = parse_number(value)
-    except ExprError as exc:
-        raise ModelError(src, key, f"must be a number, got {value!r} ({exc})") from None
-    if not math.isfinite(x):
-        raise ModelError(src, key, f"must be a finite number, got {value!r}")
-    if positive and x <= 0:
-        raise ModelError(src, key, f"must be a positive number, got {value!r}")
-    return x
-
-
-_POINT_FORM = {2: "[x, y] of two", 3: "[x, y, z] of three"}
-
-
-def _point(src, key, value, dim=2):
-    if not isinstance(value, (list, tuple)) or len(value) != dim:
-        raise ModelError(src, key, f"must be a point {_POINT_FORM[dim]} finite numbers, got {value!r}")
-    return tuple(_num(src, f"{key}[{k}]", value[k]) for k in range(dim))
-
-
-def _mapping(src, key, value, allowed=None, required=()):
-    if not isinstance(value, dict):
-        raise ModelError(src, key, f"must be a mapping, got {type(value).__name__}")
-    if allowed is not None:
-        for k in value:
-            if k not in allowed:
-                hint = ", ".join(sorted(allowed))
-                raise ModelError(src, f"{key}.{k}" if key != "(top level)" else str(k),
-                                 f"unknown key (allowed: {hint})")
-    for k in required:
-        if k not in value:
-            raise ModelError(src, f"{key}.{k}" if key != "(top level)" else k, "missing required key")
-    return value
-
-
-def _joints(src, key, value, dim=2):
-    _mapping(src, key, value)
-    if not value:
-        raise ModelError(src, key, "must name at least one joint")
-    out = {}
-    for name, pt in value.items():
-        if not isinstance(name, str) or not JOINT_RE.match(name):
-            raise ModelError(src, f"{key}.{name}", "joint names must be identifiers (letters, digits, '_')")
-        out[name] = _point(src, f"{key}.{name}", pt, dim)
     return out
 
 
@@ -180,72 +126,6 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     return Manipulator(name=name, description=desc, source=src, base=base, platform=platform,
                        legs=tuple(legs), joint_limits=tuple(limits), orientation=orientation, has_w=has_w,
                        singularity=singularity)
-
-
-def _dimension(src, data) -> int:
-    """3 when every joint of ``base`` and ``platform`` has three coordinates (a spatial model,
-    :mod:`casws.spatial`), else 2; joints of both kinds raise, at the first one that differs from
-    most of them (malformed joints are left to the validation that follows)."""
-    if not isinstance(data, dict):
-        return 2
-    joints = [(f"{side}.{n}", pt) for side in ("base", "platform") if isinstance(data.get(side), dict)
-              for n, pt in data[side].items() if isinstance(pt, (list, tuple)) and len(pt) in (2, 3)]
-    dims = [len(pt) for _, pt in joints]
-    if 3 not in dims or 2 not in dims:
-        return 3 if dims and 2 not in dims else 2
-    major = 3 if dims.count(3) > dims.count(2) else 2 if dims.count(2) > dims.count(3) else dims[0]
-    key, pt = next((k, p) for k, p in joints if len(p) != major)
-    raise ModelError(src, key, f"must be a point {_POINT_FORM[major]} finite numbers, as the model's other "
-                               f"joints (2 and 3 coordinates do not mix), got {pt!r}")
-
-
-def _name_and_description(src, data):
-    """The model's ``name`` (letters, digits and '-') and ``description`` (text, default "")."""
-    name = data["name"]
-    if not isinstance(name, str) or not NAME_RE.match(name):
-        raise ModelError(src, "name", f"must be letters, digits and '-', got {name!r}")
-    desc = data.get("description", "")
-    if not isinstance(desc, str):
-        raise ModelError(src, "description", "must be text")
-    return name, desc
-
-
-def _legs(src, legs_raw, base, platform) -> list:
-    """The :class:`Leg` list of ``legs``: a non-empty list of legs with distinct names."""
-    if not isinstance(legs_raw, list) or not legs_raw:
-        raise ModelError(src, "legs", "must be a non-empty list of legs")
-    legs, seen = [], set()
-    for i, leg in enumerate(legs_raw):
-        legs.append(_leg(src, f"legs[{i}]", leg, base, platform, seen))
-    return legs
-
-
-def _leg(src, key, leg, base, platform, seen) -> Leg:
-    """One entry ``key`` of ``legs``: its name (an identifier, not reserved, not in ``seen``, then
-    added to it), joints defined in ``base`` and ``platform``, and 0 < min < max."""
-    _mapping(src, key, leg, LEG_KEYS, required=("name", "base", "platform", "min", "max"))
-    lname = leg["name"]
-    if not isinstance(lname, str) or not JOINT_RE.match(lname):
-        raise ModelError(src, f"{key}.name", f"must be an identifier, got {lname!r}")
-    if RESERVED_LEG_RE.match(lname):
-        raise ModelError(src, f"{key}.name", f"leg name {lname!r} is reserved (it would clash with the "
-                                             "constraint names xi<i>, zeta<i>, phi, ray, chord)")
-    if lname in seen:
-        raise ModelError(src, f"{key}.name", f"duplicate leg name {lname!r}")
-    seen.add(lname)
-    for side in ("base", "platform"):
-        if not isinstance(leg[side], str):
-            raise ModelError(src, f"{key}.{side}", f"must be the name of a {side} joint, got {leg[side]!r}")
-    if leg["base"] not in base:
-        raise ModelError(src, f"{key}.base", f"undefined base joint {leg['base']!r} (defined: {', '.join(base)})")
-    if leg["platform"] not in platform:
-        raise ModelError(src, f"{key}.platform",
-                         f"undefined platform joint {leg['platform']!r} (defined: {', '.join(platform)})")
-    lo = _num(src, f"{key}.min", leg["min"], positive=True)
-    hi = _num(src, f"{key}.max", leg["max"], positive=True)
-    if lo >= hi:
-        raise ModelError(src, f"{key}", f"min must be less than max, got min {lo:g} >= max {hi:g}")
-    return Leg(lname, leg["base"], leg["platform"], lo, hi, base[leg["base"]], platform[leg["platform"]])
 
 
 def _joint_limits(src, limits_raw, legs, has_w) -> list:

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
-from ..expr import ExprError, parse_number
 from ..geometry import segment_distances, shoelace, winding
+from ..modelcheck import number as _num
 
 __all__ = ["Region", "load_region", "region_from_dict", "FORMS"]
 
@@ -145,22 +145,10 @@ class Region:
 
 
 # ---------------------------------------------------------------- loading
-def _num(src, key, value, positive=False):
-    try:
-        x = parse_number(value)
-    except ExprError as exc:
-        raise ModelError(src, key, f"must be a number, got {value!r} ({exc})") from None
-    if not math.isfinite(x):
-        raise ModelError(src, key, f"must be a finite number, got {value!r}")
-    if positive and not x > 0:
-        raise ModelError(src, key, f"must be a positive number, got {value!r}")
-    return x
-
-
 def _pair(src, key, value, positive=False):
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ModelError(src, key, f"must be a pair [X, Y] of numbers, got {value!r}")
-    return (_num(src, f"{key}[0]", value[0], positive), _num(src, f"{key}[1]", value[1], positive))
+    return (_num(src, f"{key}[0]", value[0], positive=positive), _num(src, f"{key}[1]", value[1], positive=positive))
 
 
 def _keys(src, key, value, allowed):

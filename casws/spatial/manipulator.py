@@ -28,7 +28,7 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
-from . import kinematics as K
+import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 
 __all__ = ["SpatialLeg", "ConeLimit", "SpatialGeometry", "SpatialManipulator", "margins", "rows",
            "joint_positions", "leg_vectors", "POSE", "ANGLES"]

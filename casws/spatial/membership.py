@@ -49,7 +49,7 @@ import math
 import numpy as np
 
 from ..membership import TOL, tolerance_scale
-from . import kinematics as K
+import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 from .manipulator import ANGLES, joint_positions, margins
 
 __all__ = ["SliceMembership", "OrientationMembership", "certified_box"]

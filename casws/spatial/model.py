@@ -16,7 +16,7 @@ hands it over here)::
 
 R = Rz(yaw) Ry(pitch) Rx(roll).  Numbers are those of :func:`casws.expr.parse_number`.
 Malformed input raises :class:`casws.errors.ModelError` naming the file and the key path,
-with the helpers of :mod:`casws.model`.
+with the checks of :mod:`casws.modelcheck` that planar models use too.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import math
 import re
 
 from ..errors import ModelError
-from ..model import _joints, _legs, _mapping, _name_and_description, _num, _point
+from .. import modelcheck as mc
 from .manipulator import ANGLES, ConeLimit, SpatialLeg, SpatialManipulator
 
 __all__ = ["spatial_model_from_dict", "SPATIAL_KEYS"]
@@ -41,11 +41,11 @@ MIN_LEGS = 3
 def spatial_model_from_dict(data, source="<dict>") -> SpatialManipulator:
     """Validate a parsed spatial model mapping and build the :class:`SpatialManipulator`."""
     src = str(source)
-    _mapping(src, "(top level)", data, SPATIAL_KEYS, required=("name", "base", "platform", "legs"))
-    name, desc = _name_and_description(src, data)
-    base = _joints(src, "base", data["base"], dim=3)
-    platform = _joints(src, "platform", data["platform"], dim=3)
-    planar_legs = _legs(src, data["legs"], base, platform)
+    mc.mapping(src, "(top level)", data, SPATIAL_KEYS, required=("name", "base", "platform", "legs"))
+    name, desc = mc.name_and_description(src, data)
+    base = mc.joints(src, "base", data["base"], dim=3)
+    platform = mc.joints(src, "platform", data["platform"], dim=3)
+    planar_legs = mc.legs(src, data["legs"], base, platform)
     if len(planar_legs) < MIN_LEGS:
         raise ModelError(src, "legs", f"a spatial platform needs at least {MIN_LEGS} legs, got {len(planar_legs)}")
     for i, leg in enumerate(planar_legs):
@@ -57,7 +57,7 @@ def spatial_model_from_dict(data, source="<dict>") -> SpatialManipulator:
     cones = _cones(src, data.get("joint_limits"), legs)
     diameter = None
     if data.get("leg_diameter") is not None:
-        diameter = _num(src, "leg_diameter", data["leg_diameter"], positive=True)
+        diameter = mc.number(src, "leg_diameter", data["leg_diameter"], positive=True)
     return SpatialManipulator(name=name, description=desc, source=src, base=base, platform=platform, legs=legs,
                               cones=cones, leg_diameter=diameter, orientation=_orientation(src, data.get("orientation")))
 
@@ -73,7 +73,7 @@ def _cones(src, raw, legs) -> tuple:
     out, seen = [], set()
     for i, jl in enumerate(raw):
         key = f"joint_limits[{i}]"
-        _mapping(src, key, jl, CONE_KEYS, required=("leg", "at", "axis", "max"))
+        mc.mapping(src, key, jl, CONE_KEYS, required=("leg", "at", "axis", "max"))
         if not isinstance(jl["leg"], str) or jl["leg"] not in index:
             raise ModelError(src, f"{key}.leg", f"undefined leg {jl['leg']!r} (defined: {', '.join(index)})")
         if jl["at"] not in ("base", "platform"):
@@ -81,11 +81,11 @@ def _cones(src, raw, legs) -> tuple:
         if (jl["leg"], jl["at"]) in seen:
             raise ModelError(src, key, f"duplicate limit for leg {jl['leg']!r} at {jl['at']}")
         seen.add((jl["leg"], jl["at"]))
-        axis = _point(src, f"{key}.axis", jl["axis"], 3)
+        axis = mc.point(src, f"{key}.axis", jl["axis"], 3)
         size = math.sqrt(sum(c * c for c in axis))
         if not size > 0:
             raise ModelError(src, f"{key}.axis", f"must be a nonzero vector, got {jl['axis']!r}")
-        top = _num(src, f"{key}.max", jl["max"])
+        top = mc.number(src, f"{key}.max", jl["max"])
         if not 0 < top < math.pi:
             raise ModelError(src, f"{key}.max", f"must be an angle in (0, 180deg), got {jl['max']!r}")
         out.append(ConeLimit(jl["leg"], index[jl["leg"]], jl["at"], tuple(c / size for c in axis), top))
@@ -97,7 +97,7 @@ def _orientation(src, raw) -> dict:
     none), each [min, max] in [-180deg, 180deg] with min < max."""
     if raw is None:
         return {}
-    _mapping(src, "orientation", raw, set(ANGLES))
+    mc.mapping(src, "orientation", raw, set(ANGLES))
     out = {}
     for name in ANGLES:
         if name not in raw:
@@ -105,7 +105,7 @@ def _orientation(src, raw) -> dict:
         key, o = f"orientation.{name}", raw[name]
         if not isinstance(o, (list, tuple)) or len(o) != 2:
             raise ModelError(src, key, f"must be [min, max], got {o!r}")
-        lo, hi = _num(src, f"{key}[0]", o[0]), _num(src, f"{key}[1]", o[1])
+        lo, hi = mc.number(src, f"{key}[0]", o[0]), mc.number(src, f"{key}[1]", o[1])
         for k, val in enumerate((lo, hi)):
             if not -math.pi <= val <= math.pi:
                 raise ModelError(src, f"{key}[{k}]", f"must lie in [-180deg, 180deg], got {o[k]!r}")

@@ -24,7 +24,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import kinematics as K
+import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 from .manipulator import joint_positions, row_constraint
 from .membership import OrientationMembership, SliceMembership, certified_box
 from .problems import SpatialProblems, plane_problems, pose_of

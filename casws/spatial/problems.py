@@ -67,7 +67,7 @@ import casadi as ca
 import numpy as np
 
 from ..nlp import Problem
-from . import kinematics as K
+import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 from .manipulator import rows
 
 __all__ = ["SpatialProblem", "SpatialProblems", "ray_problem", "chord_problem", "nearest_problem",
