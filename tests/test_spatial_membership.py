@@ -71,8 +71,10 @@ def segment_distance(a0, a1, b0, b1, iterations=48):
     return np.sqrt(best)
 
 
-def reference_margins(model, pose):
-    """The margins of model.constraint_names at poses (N, 6), by the means of the module docstring."""
+def reference_margins(model, pose, pairs_where=None):
+    """The margins of model.constraint_names at poses (N, 6), by the means of the module
+    docstring; the pairs' distances only where ``pairs_where`` (a mask; default everywhere),
+    +inf elsewhere."""
     pose = np.atleast_2d(np.asarray(pose, float))
     R = rotations(pose[:, 3], pose[:, 4], pose[:, 5])
     P = pose[:, :3]
@@ -87,19 +89,28 @@ def reference_margins(model, pose):
         a = R @ np.array(c.axis) if c.at == "platform" else np.broadcast_to(np.array(c.axis), d.shape)
         cos = np.einsum("ij,ij->i", a, d) / np.linalg.norm(d, axis=1)
         out.append(c.max - np.arccos(np.clip(cos, -1, 1)))
+    sel = np.ones(len(pose), bool) if pairs_where is None else np.asarray(pairs_where, bool)
     for i, j in model.pairs:
-        bi, bj = (np.broadcast_to(B[k], J[k].shape) for k in (i, j))
-        out.append(segment_distance(bi, J[i], bj, J[j]) - model.leg_diameter)
-    for k, (name, (lo, hi)) in enumerate(model.orientation.items()):
+        bi, bj = (np.broadcast_to(B[k], (int(sel.sum()), 3)) for k in (i, j))
+        m = np.full(len(pose), np.inf)
+        m[sel] = segment_distance(bi, J[i][sel], bj, J[j][sel]) - model.leg_diameter
+        out.append(m)
+    for name, (lo, hi) in model.orientation.items():
         w = pose[:, 3 + ("roll", "pitch", "yaw").index(name)]
         out += [w - lo, hi - w]
     return out
 
 
 def reference(model, pose):
-    """(member, smallest margin) per pose: lengths over L, angles in radians."""
+    """(member, smallest margin) per pose: lengths over L, angles in radians.  The pairs are
+    measured only where every other margin is above -NEAR (elsewhere the point fails anyway,
+    by more than NEAR)."""
     L = model.length_scale
-    ms = [m / (L if u == "length" else 1.0) for m, u in zip(reference_margins(model, pose), model.constraint_units)]
+    scaled = lambda ms: [m / (L if u == "length" else 1.0) for m, u in zip(ms, model.constraint_units)]  # noqa: E731
+    names = model.constraint_names
+    first = scaled(reference_margins(model, pose, pairs_where=np.zeros(len(np.atleast_2d(pose)), bool)))
+    others = np.min(np.stack([m for m, n in zip(first, names) if not n.startswith("clear")]), axis=0)
+    ms = scaled(reference_margins(model, pose, pairs_where=others >= -NEAR)) if model.pairs else first
     low = np.min(np.stack(ms), axis=0)
     return low >= 0, low
 
