@@ -8,14 +8,14 @@ later (:mod:`casws.manipulator` lists them; its names are imported from here
 too).
 
 Run ``python -m casws.model MODEL.yaml [--pose X Y PHI]`` for a summary or
-the legs, margins, feasibility and det A at one pose.
+the legs, margins, feasibility and det A at one pose; a spatial model (three coordinates
+per joint, :mod:`casws.spatial`) takes ``--pose X Y Z ROLL PITCH YAW``.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 import sys
 import warnings
 
@@ -24,24 +24,19 @@ from .expr import ExprError, parse_number
 from .fileio import MODEL_BYTES, load_yaml
 from .manipulator import (Geometry, JointLimit, Leg, Manipulator, Singularity, can_be_singular, triangle_bc,
                           triangle_vertices)
+from .modelcheck import (dimension as _dimension, joints as _joints, legs as _legs, mapping as _mapping,
+                         name_and_description as _name_and_description, number as _num)
 
 __all__ = ["Leg", "JointLimit", "Geometry", "Manipulator", "load_model", "model_from_dict",
-           "triangle_vertices", "triangle_bc", "main"]
+           "planar", "planar_model_files", "triangle_vertices", "triangle_bc", "main"]
 
 TOP_KEYS = {"name", "description", "base", "platform", "triangle", "legs", "joint_limits", "orientation",
             "singularity"}
-LEG_KEYS = {"name", "base", "platform", "min", "max"}
 LIMIT_KEYS = {"leg", "at", "min", "max"}
 TRIANGLE_KEYS = {"r1", "r2", "r3", "mu", "working_point"}
 TRIANGLE_WP = ("centroid", "A", "B", "C")
 SINGULARITY_KEYS = {"min", "sign"}
 SINGULARITY_SIGNS = ("positive", "negative")
-NAME_RE = re.compile(r"^[A-Za-z0-9-]+$")
-JOINT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-# Leg names prefix the constraint names "<leg>.min"/"<leg>.max"; these would collide with
-# the joint angle constraints xi<i>.*, zeta<i>.*, the orientation limits phi.*, the singularity
-# constraint kappa.min and the NLP rows ray.*, chord.*.
-RESERVED_LEG_RE = re.compile(r"^(?:(?:xi|zeta)[0-9]+|phi|kappa|ray|chord)$")
 # r2 of a triangle is only a check of the vertices built from r1, r3, mu.
 TRIANGLE_WARN, TRIANGLE_REJECT = 1e-3, 1e-2
 
@@ -58,48 +53,28 @@ def load_model(path) -> "Manipulator":
     return model_from_dict(load_yaml(path, MODEL_BYTES), source=str(path))
 
 
-def _num(src, key, value, *, positive=False):
-    try:
-        x = parse_number(value)
-    except ExprError as exc:
-        raise ModelError(src, key, f"must be a number, got {value!r} ({exc})") from None
-    if not math.isfinite(x):
-        raise ModelError(src, key, f"must be a finite number, got {value!r}")
-    if positive and x <= 0:
-        raise ModelError(src, key, f"must be a positive number, got {value!r}")
-    return x
+def planar(model):
+    """``model``, for the commands that take planar models; a spatial model (:mod:`casws.spatial`)
+    raises ModelError, which they report in one line."""
+    if isinstance(model, Manipulator):
+        return model
+    raise ModelError(model.source, "base", "three coordinates per joint make a spatial model, which this command "
+                                           "does not take (casws.spatial has its planes)")
 
 
-def _point(src, key, value):
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ModelError(src, key, f"must be a point [x, y] of two finite numbers, got {value!r}")
-    return (_num(src, f"{key}[0]", value[0]), _num(src, f"{key}[1]", value[1]))
-
-
-def _mapping(src, key, value, allowed=None, required=()):
-    if not isinstance(value, dict):
-        raise ModelError(src, key, f"must be a mapping, got {type(value).__name__}")
-    if allowed is not None:
-        for k in value:
-            if k not in allowed:
-                hint = ", ".join(sorted(allowed))
-                raise ModelError(src, f"{key}.{k}" if key != "(top level)" else str(k),
-                                 f"unknown key (allowed: {hint})")
-    for k in required:
-        if k not in value:
-            raise ModelError(src, f"{key}.{k}" if key != "(top level)" else k, "missing required key")
-    return value
-
-
-def _joints(src, key, value):
-    _mapping(src, key, value)
-    if not value:
-        raise ModelError(src, key, "must name at least one joint")
-    out = {}
-    for name, pt in value.items():
-        if not isinstance(name, str) or not JOINT_RE.match(name):
-            raise ModelError(src, f"{key}.{name}", "joint names must be identifiers (letters, digits, '_')")
-        out[name] = _point(src, f"{key}.{name}", pt)
+def planar_model_files(folder) -> list:
+    """The model files ``*.yaml`` of ``folder``, sorted, without the spatial ones (three
+    coordinates per joint, :mod:`casws.spatial`), which the planar commands do not take; a file
+    that does not read stays, for its loader to report."""
+    from pathlib import Path
+    out = []
+    for path in sorted(Path(folder).glob("*.yaml")):
+        try:
+            spatial = _dimension(str(path), load_yaml(path, MODEL_BYTES)) == 3
+        except ModelError:
+            spatial = False
+        if not spatial:
+            out.append(path)
     return out
 
 
@@ -133,6 +108,9 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     src = str(source)
     if data is None:
         raise ModelError(src, "(file)", "is empty")
+    if _dimension(src, data) == 3:
+        from .spatial.model import spatial_model_from_dict       # not at import: it imports this module
+        return spatial_model_from_dict(data, src)
     _mapping(src, "(top level)", data, TOP_KEYS, required=("name", "base", "legs"))
     name, desc = _name_and_description(src, data)
     base = _joints(src, "base", data["base"])
@@ -148,55 +126,6 @@ def model_from_dict(data, source="<dict>") -> "Manipulator":
     return Manipulator(name=name, description=desc, source=src, base=base, platform=platform,
                        legs=tuple(legs), joint_limits=tuple(limits), orientation=orientation, has_w=has_w,
                        singularity=singularity)
-
-
-def _name_and_description(src, data):
-    """The model's ``name`` (letters, digits and '-') and ``description`` (text, default "")."""
-    name = data["name"]
-    if not isinstance(name, str) or not NAME_RE.match(name):
-        raise ModelError(src, "name", f"must be letters, digits and '-', got {name!r}")
-    desc = data.get("description", "")
-    if not isinstance(desc, str):
-        raise ModelError(src, "description", "must be text")
-    return name, desc
-
-
-def _legs(src, legs_raw, base, platform) -> list:
-    """The :class:`Leg` list of ``legs``: a non-empty list of legs with distinct names."""
-    if not isinstance(legs_raw, list) or not legs_raw:
-        raise ModelError(src, "legs", "must be a non-empty list of legs")
-    legs, seen = [], set()
-    for i, leg in enumerate(legs_raw):
-        legs.append(_leg(src, f"legs[{i}]", leg, base, platform, seen))
-    return legs
-
-
-def _leg(src, key, leg, base, platform, seen) -> Leg:
-    """One entry ``key`` of ``legs``: its name (an identifier, not reserved, not in ``seen``, then
-    added to it), joints defined in ``base`` and ``platform``, and 0 < min < max."""
-    _mapping(src, key, leg, LEG_KEYS, required=("name", "base", "platform", "min", "max"))
-    lname = leg["name"]
-    if not isinstance(lname, str) or not JOINT_RE.match(lname):
-        raise ModelError(src, f"{key}.name", f"must be an identifier, got {lname!r}")
-    if RESERVED_LEG_RE.match(lname):
-        raise ModelError(src, f"{key}.name", f"leg name {lname!r} is reserved (it would clash with the "
-                                             "constraint names xi<i>, zeta<i>, phi, ray, chord)")
-    if lname in seen:
-        raise ModelError(src, f"{key}.name", f"duplicate leg name {lname!r}")
-    seen.add(lname)
-    for side in ("base", "platform"):
-        if not isinstance(leg[side], str):
-            raise ModelError(src, f"{key}.{side}", f"must be the name of a {side} joint, got {leg[side]!r}")
-    if leg["base"] not in base:
-        raise ModelError(src, f"{key}.base", f"undefined base joint {leg['base']!r} (defined: {', '.join(base)})")
-    if leg["platform"] not in platform:
-        raise ModelError(src, f"{key}.platform",
-                         f"undefined platform joint {leg['platform']!r} (defined: {', '.join(platform)})")
-    lo = _num(src, f"{key}.min", leg["min"], positive=True)
-    hi = _num(src, f"{key}.max", leg["max"], positive=True)
-    if lo >= hi:
-        raise ModelError(src, f"{key}", f"min must be less than max, got min {lo:g} >= max {hi:g}")
-    return Leg(lname, leg["base"], leg["platform"], lo, hi, base[leg["base"]], platform[leg["platform"]])
 
 
 def _joint_limits(src, limits_raw, legs, has_w) -> list:
@@ -284,20 +213,25 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
-    """``python -m casws.model MODEL.yaml [--pose X Y PHI]``."""
+    """``python -m casws.model MODEL.yaml [--pose X Y PHI | --pose X Y Z ROLL PITCH YAW]``."""
     ap = ArgumentParser(prog="python -m casws.model", description="Inspect a casws manipulator model.")
     ap.add_argument("model", help="model YAML file")
-    ap.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"),
-                    help="print legs, margins, feasibility, det A and kappa at this pose as JSON "
-                         "(PHI in radians, or with a trailing 'deg'; ignored without orientation)")
-    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 3}))
+    ap.add_argument("--pose", nargs="+", metavar="VALUE",
+                    help="print legs, margins, feasibility (det A and kappa for a planar model) at this pose "
+                         "as JSON: X Y PHI (PHI ignored without orientation), or X Y Z ROLL PITCH YAW for a "
+                         "spatial model (angles in radians, or with a trailing 'deg')")
+    args = ap.parse_args(protect_negative_values(sys.argv[1:] if argv is None else argv, {"--pose": 6}))
     try:
         model = load_model(args.model)
         if args.pose is None:
             print(model.summary())
             return 0
+        names = getattr(model, "pose_names", ("X", "Y", "PHI"))
+        if len(args.pose) != len(names):
+            raise ModelError("--pose", " ".join(names), f"takes {len(names)} values for this model, "
+                                                        f"got {len(args.pose)}")
         vals = []
-        for name, text in zip(("X", "Y", "PHI"), args.pose):
+        for name, text in zip(names, args.pose):
             try:
                 val = parse_number(text)
             except ExprError as exc:
