@@ -76,13 +76,8 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
                 local = None             # past the narrow feature: the walk's own chord again
             else:
                 sctx = local[0]
-        widths = getattr(ctx, "widths", None)
-        if widths is not None:
-            # the boundary faces itself closer than the chord here (:mod:`.widths`): a shorter step
-            lw = widths.chord(cur.u, sctx.chord)
-            if lw < sctx.chord:
-                sctx = replace(sctx, chord=lw)
-                shortest = min(shortest, lw)
+        sctx = _narrowed(ctx, sctx, cur)
+        shortest = min(shortest, sctx.chord)
         try:
             new, state = follower.step(sctx, cur, state)
         except StopTrace as exc:
@@ -137,6 +132,16 @@ def walk(ctx, follower: Follower, start: TracePoint, max_steps: int, end=None, k
         pts.append(new)
         away = max(away, float(np.hypot(*(new.u - start.u))))
     return WalkResult(pts, False, f"did not close within {max_steps} steps", shortest=shortest)
+
+
+def _narrowed(ctx, sctx, cur):
+    """The step's context with a shorter chord where a band faces the boundary closer than the chord
+    (:mod:`.widths`)."""
+    widths = getattr(ctx, "widths", None)
+    if widths is None:
+        return sctx
+    lw = widths.chord(cur.u, sctx.chord)
+    return replace(sctx, chord=lw) if lw < sctx.chord else sctx
 
 
 def _at_end(ctx, pts, new, end, away):
