@@ -93,6 +93,9 @@ def trace_loops(ctx, follower, loops):
         if loop is None:
             cr.failed[k] = True
             continue
+        if loop.closed:
+            # an open loop (a walk that stopped short) that the new closed loop covers is a part of it
+            loops[:] = [lp for lp in loops if lp.closed or not _duplicate(lp, [loop], cr.h)]
         loops.append(loop)
         ctx.progress(f"loop {len(loops)} ({loop.kind}): {len(loop.points)} points, l = {loop.chord:.4g}, "
                      f"{int(cr.unexplained(loops).sum())} crossings left")
