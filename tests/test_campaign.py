@@ -90,6 +90,29 @@ def test_family_features():
             assert np.hypot(*pts.mean(axis=0)) > 0.2 * size   # the joints are not centred on the working point
 
 
+def test_singularity_family():
+    """A singularity design is its base family's draw with kappa.min: the nominal pose keeps its margin
+    (both aspects, or the aspect of kappa's sign there), and the campaign traces it in the constant and
+    total classes only."""
+    seed = 5
+    for i in range(6):
+        data, info = rd.draw(seed, i, "singularity")
+        base, _ = rd.draw(seed, i, rd.SINGULAR_BASES[i % 3])
+        assert info["base_family"] == rd.SINGULAR_BASES[i % 3]
+        assert {k: v for k, v in data.items() if k not in ("name", "description", "singularity")} == \
+            {k: v for k, v in base.items() if k not in ("name", "description")}
+        model = model_from_dict(data)
+        x, y, phi = info["nominal_pose"]
+        pose = model.pose(x, y, phi)
+        assert pose["constraints"]["kappa.min"] >= 0 and pose["kappa"] == pytest.approx(info["kappa_nominal"])
+        sign = data["singularity"].get("sign")
+        assert sign is None or (sign == "positive") == (pose["kappa"] > 0)
+    entry = {"name": "d", "family": "singularity", "file": "d.yaml",
+             "classes": {"phi": 0.1, "inclusive": [0, 0.2], "total": [0, 0.3]}}
+    jobs = campaign.jobs({"designs": [entry]}, Path("."), maximal=True, classes=False)
+    assert [j["workspace"] for j in jobs] == ["constant", "total"]
+
+
 def test_screen_rejects_empty_and_negligible(tmp_path):
     base = yaml.safe_load(rd.CUIK_TEXT)
     far = copy.deepcopy(base)
