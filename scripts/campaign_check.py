@@ -85,9 +85,23 @@ ZOOM_SPACING, ZOOM_LEVELS, CONTACT = 1.0 / 8.0, 40, 1e-9
 VERDICTS = ("correct", "limited", "incomplete", "WRONG", "timeout", "error")
 
 
-def reference(model, workspace="maximal", phi=None, phi_range=None, n=400):
-    """:func:`casws.grid.grid_workspace` of the class on its tight box, refined."""
-    return grid_workspace(model, n=n, bbox="tight", workspace=workspace, phi=phi, phi_range=phi_range)
+def reference(model, workspace="maximal", phi=None, phi_range=None, n=400, ws=None):
+    """:func:`casws.grid.grid_workspace` of the class on its tight box, refined.  With a traced
+    result ``ws`` whose boundary reaches out of that box (a component smaller than the coarse grid
+    that chose the box, which it missed), the grid is made again on the box of both, widened by a
+    twentieth: the reference then looks wherever the trace says there is boundary."""
+    grid = grid_workspace(model, n=n, bbox="tight", workspace=workspace, phi=phi, phi_range=phi_range)
+    if ws is None or not ws.loops:
+        return grid
+    pts = np.vstack([lp.xy for lp in ws.loops])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    b = grid.bbox
+    if lo[0] >= b[0] and hi[0] <= b[1] and lo[1] >= b[2] and hi[1] <= b[3]:
+        return grid
+    box = [min(b[0], lo[0]), max(b[1], hi[0]), min(b[2], lo[1]), max(b[3], hi[1])]
+    wx, wy = 0.05 * (box[1] - box[0]), 0.05 * (box[3] - box[2])
+    box = (box[0] - wx, box[1] + wx, box[2] - wy, box[3] + wy)
+    return grid_workspace(model, n=n, bbox=box, workspace=workspace, phi=phi, phi_range=phi_range)
 
 
 def member_function(model, workspace="maximal", phi=None, phi_range=None, tol=None):
@@ -584,7 +598,7 @@ def judge(model, ws: Workspace, workspace="maximal", phi=None, phi_range=None, n
     grid's resolution fail (a sliver or neck the grid does not resolve), again on grids twice
     as fine, up to :data:`GRID_N_MAX` nodes.  Returns (the comparison, the grid's n)."""
     while True:
-        grid = reference(model, workspace, phi, phi_range, n=n)
+        grid = reference(model, workspace, phi, phi_range, n=n, ws=ws)
         cmp = compare(model, ws, grid, workspace, phi, phi_range)
         failed = cmp["failed"]
         if not failed or 2 * n > GRID_N_MAX or any(f.split(":")[0] not in GRID_CHECKS for f in failed):
