@@ -27,13 +27,22 @@ from ...fastcall import FastCall
 from ...nlp import Problem
 from .phases import QOPTS, Layout, step_parts
 
-__all__ = ["Kernel", "GENERATORS", "AL_RHO", "AL_ITER", "kernel_functions", "build_functions"]
+__all__ = ["Kernel", "GENERATORS", "AL_RHO", "AL_ITER", "SX_DENSE_LIMIT", "kernel_functions", "build_functions"]
 
 #: The modules whose code (with every casws module it imports) shapes a compiled kernel.
 GENERATORS = (__name__,)
 # Compiled augmented-Lagrangian polish: penalty rho (NLP units) and steps.
 AL_RHO = 1e6
 AL_ITER = 4
+#: The polish's dense linear algebra in SX up to this many operations (n^2 mg + n^3), in MX past it.
+SX_DENSE_LIMIT = 100_000
+
+
+def _solve(A, b):
+    """``A \\ b``: in SX the symbolic solve; in MX LAPACK's QR, which, as the symbolic solve,
+    gives NaN for a singular A (the Gauss-Newton half when the active set does not pin the
+    point, which the caller then ignores) where CasADi's own ``qr`` fails the whole call."""
+    return ca.solve(A, b) if isinstance(A, ca.SX) else ca.solve(A, b, "lapackqr")
 
 
 class _LazyFolds(dict):
@@ -140,14 +149,24 @@ class Kernel:
         return ca.Function("lfopc_gj", [x, th], [Gx, ca.densify(ca.jacobian(Gx, x)), ca.gradient(fx, x)])
 
     @cached_property
+    def _dense(self):
+        """The symbol type of the polish's linear algebra: SX (every entry its own expression,
+        the fastest code for the tracer's small problems) or, past :data:`SX_DENSE_LIMIT`
+        operations, MX (one node per product and one linear solve), whose graph grows as the
+        matrices and not as the n^2 mg products of J'WJ: the SX graph of a prescribed
+        workspace's NLP (a hundred variables, hundreds of rows) took gigabytes per exchange round."""
+        n, mg = self.L.n, self.L.mg
+        return ca.SX if n * n * mg + n ** 3 <= SX_DENSE_LIMIT else ca.MX
+
+    @cached_property
     def gn_dx(self):
         """Gauss-Newton step on the active rows: ``-(J'WJ)^-1 J'W (G - t)``."""
-        n, mg = self.L.n, self.L.mg
-        Gs, Js = ca.SX.sym("G", mg), ca.SX.sym("J", mg, n)
-        As, ts = ca.SX.sym("A", mg), ca.SX.sym("t", mg)
+        n, mg, T = self.L.n, self.L.mg, self._dense
+        Gs, Js = T.sym("G", mg), T.sym("J", mg, n)
+        As, ts = T.sym("A", mg), T.sym("t", mg)
         JW = Js * ca.repmat(As, 1, n)                # diag(A) J
         return ca.Function("lfopc_gn_dx", [Gs, Js, As, ts],
-                           [-ca.solve(ca.mtimes(JW.T, Js), ca.mtimes(JW.T, Gs - ts))])
+                           [-_solve(ca.mtimes(JW.T, Js), ca.mtimes(JW.T, Gs - ts))])
 
     @cached_property
     def HL(self):
@@ -159,12 +178,12 @@ class Kernel:
     @cached_property
     def al_dx(self):
         """Augmented-Lagrangian Newton step ``-(H + rho J'WJ)^-1 (grad f + J' m)``, m = lam + rho c."""
-        n, mg = self.L.n, self.L.mg
-        Js, As = ca.SX.sym("J", mg, n), ca.SX.sym("A", mg)
-        gfs, Hs, ms = ca.SX.sym("gf", n), ca.SX.sym("H", n, n), ca.SX.sym("m", mg)
+        n, mg, T = self.L.n, self.L.mg, self._dense
+        Js, As = T.sym("J", mg, n), T.sym("A", mg)
+        gfs, Hs, ms = T.sym("gf", n), T.sym("H", n, n), T.sym("m", mg)
         JW = Js * ca.repmat(As, 1, n)
         return ca.Function("lfopc_al_dx", [gfs, Js, Hs, As, ms],
-                           [-ca.solve(Hs + AL_RHO * ca.mtimes(JW.T, Js), gfs + ca.mtimes(Js.T, ms))])
+                           [-_solve(Hs + AL_RHO * ca.mtimes(JW.T, Js), gfs + ca.mtimes(Js.T, ms))])
 
     @cached_property
     def _kkt_pair(self):
@@ -345,11 +364,14 @@ class Kernel:
         return fc
 
     def chunk_for(self, expected):
-        """The smallest chunk that covers the expected number of steps."""
+        """The smallest chunk that covers the expected number of steps; in the VM, for a problem
+        past :data:`SX_DENSE_LIMIT`, at most 512 (``run_phases`` goes on in 512s there anyway):
+        building the fold of 2048 steps of a prescribed workspace's NLP took 350 MB for a moment."""
+        cap = 512 if self.regime != "compiled" and self._dense is ca.MX else self.CHUNKS[-1]
         for c in self.CHUNKS:
             if c >= expected:
-                return c
-        return self.CHUNKS[-1]
+                return min(c, cap)
+        return cap
 
 
 def build_functions(x, p, f, g, lbx, ubx, lbg, ubg, names):
