@@ -6,6 +6,8 @@ reused for every sub-problem of a trace; only x0 and p change.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import casadi as ca
 
@@ -74,8 +76,11 @@ class IpoptSolver(Solver):
     def _entry(self, problem: Problem):
         key = id(problem)
         entry = self._cache.get(key)
-        if entry is None or entry["problem"] is not problem:
-            entry = {"problem": problem,
+        if entry is None or entry["problem"]() is not problem:
+            # weakly: a strong reference kept every problem the solver ever saw (and its nlpsol)
+            for k in [k for k, e in self._cache.items() if e["problem"]() is None]:
+                del self._cache[k]
+            entry = {"problem": weakref.ref(problem),
                      "cold": ca.nlpsol(f"ipopt_{problem.kind}", "ipopt", problem.nlp, self._options(False)),
                      "warm": None, "lam_x": None, "lam_g": None}
             if self.warm_multipliers:

@@ -107,6 +107,7 @@ class LfopcSolver(Solver):
         e = self._kernels.get(id(problem))
         if e is not None and e.problem() is problem:
             return e
+        self._forget_dead()
         e = _Entry(weakref.ref(problem), Kernel(problem))
         if self.opts.regime in ("auto", "compiled"):
             e.library = KernelLibrary(e.kernel)
@@ -114,6 +115,13 @@ class LfopcSolver(Solver):
             e.kernel.use_compiled(e.library.open(now=now, follow=self._follow))
         self._kernels[id(problem)] = e
         return e
+
+    def _forget_dead(self) -> None:
+        """Drop the entries of problems that are gone.  A kernel holds its problem's graphs and
+        functions (tens of MB for a prescribed workspace's NLP), and a solver that outlives its
+        problems (the exchange method builds a larger NLP every round) kept them all."""
+        for key in [key for key, e in self._kernels.items() if e.problem() is None]:
+            del self._kernels[key]
 
     def _advance(self, e: _Entry) -> None:
         """Start the background build when due; swap in a finished one."""
