@@ -4,7 +4,11 @@ The trace is run once (by default with LFOPC), and every sub-problem it
 solved is replayed through LFOPC and IPOPT from the same start and with the
 same parameters.  Two solutions *agree* when both succeed, their active sets
 are the same and their working points differ by at most 1e-6 of the
-workspace diameter.  Every disagreement is listed, never averaged away.
+workspace diameter.  A sub-problem on which *both* solvers fail (LFOPC's
+polish and IPOPT's restoration giving up on the same start) is no
+disagreement between them: it is counted and listed apart, as "both
+failed".  Every disagreement is listed, never averaged away; the exit
+status is 0 when there is none.
 
 Writes ``DIR/crosscheck.json`` (one record per sub-problem), and
 ``DIR/crosscheck.md`` with a summary table, the boundaries traced by the two
@@ -77,10 +81,12 @@ def crosscheck(model, method: str = "chord", trace_solver: str = "lfopc", solver
         row["du_rel"] = du / diam if diam > 0 else du
         row["same_active"] = set(a.active) == set(b.active)
         row["agree"] = bool(a.success and b.success and row["same_active"] and row["du_rel"] <= AGREE)
+        row["both_failed"] = not (a.success or b.success)
         rows.append(row)
     n = len(rows)
     agree = sum(r["agree"] for r in rows)
-    summary = {"subproblems": n, "agree": agree, "disagree": n - agree,
+    both = sum(r["both_failed"] for r in rows)
+    summary = {"subproblems": n, "agree": agree, "both_failed": both, "disagree": n - agree - both,
                "max_du_rel": max((r["du_rel"] for r in rows), default=0.0),
                "max_du_rel_agreeing": max((r["du_rel"] for r in rows if r["agree"]), default=0.0)}
     for s in solvers:
@@ -138,23 +144,34 @@ def write_report(result: dict, out_dir) -> Path:
              f"| total seconds | {s[a]['total_seconds']:.3f} | {s[b]['total_seconds']:.3f} |",
              f"| area of its own trace | {s[a]['area']:.8g} | {s[b]['area']:.8g} |",
              f"| trace complete | {s[a]['complete']} | {s[b]['complete']} |", "",
-             f"**{s['agree']} of {s['subproblems']} agree**; largest |du| / diameter {s['max_du_rel']:.3g} "
-             f"({s['max_du_rel_agreeing']:.3g} among those that agree).", "",
+             f"**{s['agree']} of {s['subproblems']} agree**, {s['disagree']} disagree, {s['both_failed']} both "
+             f"failed; largest |du| / diameter {s['max_du_rel']:.3g} ({s['max_du_rel_agreeing']:.3g} among those "
+             "that agree).", "",
              "![boundaries](crosscheck_boundaries.png)", "", "![differences](crosscheck_differences.png)", ""]
-    bad = [r for r in result["subproblems"] if not r["agree"]]
-    if bad:
-        lines += ["## Disagreements", "", f"| # | kind | {a} | {b} | du / diameter | active {a} | active {b} |",
-                  "|---|---|---|---|---|---|---|"]
-        for r in bad:
-            lines.append(f"| {r['index']} | {r['kind']} | {r[a]['status']} | {r[b]['status']} | {r['du_rel']:.3g} | "
-                         f"{', '.join(r[a]['active'])} | {', '.join(r[b]['active'])} |")
+    rows = result["subproblems"]
+    lines += _listing("Disagreements", [r for r in rows if not r["agree"] and not r["both_failed"]], a, b)
+    lines += _listing("Both failed", [r for r in rows if r["both_failed"]], a, b,
+                      "Neither solver solved these from the trace's start: no disagreement between them.")
     md = out / "crosscheck.md"
     write_text(md, "\n".join(lines) + "\n")
     return md
 
 
+def _listing(title, rows, a, b, note=None) -> list:
+    """The lines of a section of crosscheck.md that lists ``rows`` (none without rows)."""
+    if not rows:
+        return []
+    lines = [f"## {title}", ""] + ([note, ""] if note else [])
+    lines += [f"| # | kind | {a} | {b} | du / diameter | active {a} | active {b} |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['index']} | {r['kind']} | {r[a]['status']} | {r[b]['status']} | {r['du_rel']:.3g} | "
+                     f"{', '.join(r[a]['active'])} | {', '.join(r[b]['active'])} |")
+    return lines + [""]
+
+
 def main(argv=None) -> int:
-    """``python -m casws.crosscheck MODEL.yaml [--method chord|ray] --out DIR``; 0 when all agree, 1 otherwise."""
+    """``python -m casws.crosscheck MODEL.yaml [--method chord|ray] --out DIR``; 0 when no sub-problem
+    disagrees (each agrees, or both solvers failed on it), 1 otherwise."""
     with one_line_warnings():
         ap = ArgumentParser(prog="python -m casws.crosscheck",
                             description="Replay every sub-problem of a trace through LFOPC and IPOPT.")
@@ -170,8 +187,8 @@ def main(argv=None) -> int:
         res = crosscheck(model, method=args.method)
         md = write_report(res, args.out)
         s = res["summary"]
-        print(f"{res['model']}: {s['agree']} of {s['subproblems']} sub-problems agree; "
-              f"largest |du| / diameter {s['max_du_rel']:.3g}; report {md}")
+        print(f"{res['model']}: {s['agree']} of {s['subproblems']} sub-problems agree, {s['disagree']} disagree, "
+              f"{s['both_failed']} both failed; largest |du| / diameter {s['max_du_rel']:.3g}; report {md}")
         return 0 if s["disagree"] == 0 else 1
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from casws import crosscheck as cc
@@ -56,3 +57,50 @@ def test_crosscheck_bad_model_exit_2(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"casws: error: {bad}: ")
+
+
+class _Failing:
+    """A backend that fails, on the sub-problems whose start is in ``starts``, what ``inner`` solves."""
+
+    def __init__(self, inner, starts):
+        self.inner, self.starts, self.name = inner, starts, inner.name
+
+    def solve(self, problem, x0, p=None, **kw):
+        import dataclasses
+        r = self.inner.solve(problem, x0, p, **kw)
+        if np.asarray(x0, float).tobytes() in self.starts:
+            return dataclasses.replace(r, success=False, status=f"{self.name}_forced_failure")
+        return r
+
+
+def test_crosscheck_both_failed_is_no_disagreement(tmp_path, monkeypatch, capsys):
+    """two_leg_L3 (every sub-problem agrees): both backends made to fail on sub-problem 3 and
+    only IPOPT on sub-problem 5.  Sub-problem 3 is "both failed" (row, summary, crosscheck.md,
+    the printed line), 5 a disagreement: exit 1; with 5 left alone, exit 0."""
+    import casws.solvers as solvers
+    from casws.tracing import trace_workspace
+    from casws import load_model
+    rec = []
+    trace_workspace(load_model(str(MODELS / "two_leg_L3.yaml")), method="chord", solver="lfopc", record=rec)
+    start = {i: np.asarray(rec[i][2], float).tobytes() for i in (3, 5)}
+    real = solvers.get_solver
+    for only_both, rc_want in ((False, 1), (True, 0)):
+        fail = {"lfopc": {start[3]}, "ipopt": {start[3]} | (set() if only_both else {start[5]})}
+        monkeypatch.setattr(solvers, "get_solver", lambda name, **kw: _Failing(real(name, **kw), fail[name]))
+        out = tmp_path / str(only_both)
+        rc = cc.main([str(MODELS / "two_leg_L3.yaml"), "--out", str(out)])
+        doc = json.loads((out / "crosscheck.json").read_text())
+        s, rows = doc["summary"], doc["subproblems"]
+        assert rc == rc_want
+        assert rows[3]["both_failed"] and not rows[3]["agree"]
+        assert rows[3]["lfopc"]["status"] == "lfopc_forced_failure"
+        assert s["both_failed"] == 1 and s["agree"] == s["subproblems"] - 1 - (0 if only_both else 1)
+        assert s["disagree"] == (0 if only_both else 1)
+        assert not rows[5]["both_failed"] and rows[5]["agree"] == only_both
+        md = (out / "crosscheck.md").read_text()
+        both = md.split("## Both failed", 1)[1]
+        assert "| 3 | " in both and "| 5 | " not in both
+        assert ("## Disagreements" in md) == (not only_both)
+        if not only_both:
+            assert "| 5 | " in md.split("## Disagreements", 1)[1].split("## Both failed")[0]
+        assert f"{s['disagree']} disagree, 1 both failed" in capsys.readouterr().out
