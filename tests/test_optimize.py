@@ -192,6 +192,18 @@ def test_lfopc_outer_loop_ends_feasible_on_the_closed_form(lfopc_two_leg):
     assert d["evaluations"] <= 16
 
 
+def test_lfopc_outer_loop_within_ipopt_traces(ipopt_two_leg):
+    """From IPOPT's start (the model file, both maxima within 10%): LFOPC (Dynamic-Q) takes at most
+    1.5 times IPOPT's traces (5 against 6 measured; the leap-frog outer loop took 2.6 times as
+    many on haug_standard), both stop at a KKT point, and the areas agree within 1e-4."""
+    ipopt = ipopt_two_leg[0].document
+    out = run(TWO_LEG, ["l1.max=-10%:+10%", "l2.max=-10%:+10%"], constraints=BUDGET)
+    d = out.document
+    assert out.success and d["solver"]["outer"] == "dynamic-q" and d["kkt"]["relative"] < 1e-3
+    assert d["evaluations"] <= 1.5 * ipopt["evaluations"]
+    assert d["area"] == pytest.approx(ipopt["area"], rel=1e-4)
+
+
 def test_ipopt_outer_loop_stops_at_the_evaluation_budget(tmp_path):
     """IPOPT's max_iter does not bound the traces (line searches): its callbacks stop it at
     max_evaluations designs, and the result says so and reports the best design evaluated."""

@@ -5,18 +5,22 @@ The design variables are scaled to the box of their bounds, x = (theta - LO) / (
 length 1 at the start); each constraint row (the user's and the model's validity conditions,
 :meth:`Spec.validity`) is divided by the length of its gradient at the start.
 
-* ``lfopc`` (default): casws's own LFOPC on the black-box objective
-  (:func:`casws.solvers.lfopc.blackbox.minimize`) with its projected phase
-  (:mod:`casws.solvers.lfopc.projected`): leap-frog steps on the feasible set, driven by the
-  projected gradient of the area, until that is below half of :data:`KKT_TOL`.  The penalty
-  phases 0 and 1 (B.6) are not run by default (``penalty_phases``): their minimum x*(mu) lies
-  outside the feasible set by about |lambda| / (2 mu) (0.65% over the stroke budget on
-  haug_standard with mu1 = 100), they crawl along the stiff valley of the penalty, one trace
-  per step, and their stopping rule |grad P| <= eps_g is not a first-order test.  A failed
-  evaluation (an incomplete trace, an invalid model) backs the step off halfway and is recorded.
+* ``lfopc`` (default): Snyman and Hay's Dynamic-Q on the traced areas
+  (:func:`casws.solvers.lfopc.dynamicq.minimize_q`): at each evaluated design a quadratic model
+  of the area (its gradient and a BFGS Hessian from the gradients so far) is maximized by LFOPC
+  on the exact constraints within a move limit, and only its maximizer is traced; the move
+  limit is a trust region, judged by the gradients alone (the traced area jumps by a few 1e-5
+  between neighbouring designs, its gradient does not).  It stops when the projected gradient
+  is below half of :data:`KKT_TOL`.  A failed evaluation (an incomplete trace, an invalid
+  model) halves the move limit and is recorded.  The leap-frog outer loop it replaces
+  (``options={"outer": "leapfrog"}``: the projected phase of
+  :func:`casws.solvers.lfopc.blackbox.minimize`, leap-frog steps on the feasible set) uses no
+  curvature: it took 47 traces on haug_standard where IPOPT takes 19 and Dynamic-Q 10
+  (scripts/BENCHMARKS.md, 2026-12-25).
 * ``ipopt``: IPOPT with a limited-memory Hessian, the objective and its gradient a
   ``casadi.Callback`` on the same evaluations; a failed evaluation is NaN, which makes IPOPT's
-  line search cut the step.
+  line search cut the step.  It is stopped at the first iterate that passes the same KKT test
+  (:class:`_KKTStop`).
 
 The solver's end point is projected onto the feasible set (a design IPOPT ends on may violate
 a constraint by its tolerance), evaluated (traced) if it is new, and the design reported is the
@@ -36,10 +40,12 @@ import numpy as np
 
 __all__ = ["OuterResult", "maximize_area", "LFOPC_DEFAULTS", "KKT_TOL", "FEAS_TOL"]
 
-#: LFOPC's options for the scaled outer problem (a step of at most a tenth of the box, a mild
-#: phase-0 penalty: the constraints are scaled to unit gradients and f to a unit gradient).
-LFOPC_DEFAULTS = {"delta": 0.1, "dt0": 0.5, "mu0": 10.0, "mu1": 100.0, "eps_g": 2e-4, "f_scale": 1.0,
-                  "max_iter": 400, "final": "project", "penalty_phases": False}
+#: LFOPC's options for the scaled outer problem: ``outer`` ``dynamic-q`` (the default) or
+#: ``leapfrog``; ``delta`` the first move limit of Dynamic-Q, or the leap-frog step limit (a tenth
+#: of the box); the rest for the leap-frog loop only (a mild phase-0 penalty: the constraints are
+#: scaled to unit gradients and f to a unit gradient).
+LFOPC_DEFAULTS = {"outer": "dynamic-q", "delta": 0.1, "dt0": 0.5, "mu0": 10.0, "mu1": 100.0, "eps_g": 2e-4,
+                  "f_scale": 1.0, "max_iter": 400, "final": "project", "penalty_phases": False}
 #: A KKT point: the projected gradient of the area at most this fraction of the area per unit parameter.
 KKT_TOL = 1e-3
 
@@ -92,6 +98,14 @@ class _Scaled:
     lbg: np.ndarray
     ubg: np.ndarray
     names: tuple
+    GJ: object                 # ca.Function x -> (G, jac G) of the rows and the box, G = [g; x]
+
+    def rows(self, x):
+        """``(G, jac G)`` of the scaled rows and the box at x, with their bounds ``(lo, hi)``."""
+        n = len(self.lo)
+        G, J = self.GJ(np.asarray(x, float))
+        lo, hi = np.concatenate([self.lbg, np.zeros(n)]), np.concatenate([self.ubg, np.ones(n)])
+        return np.asarray(G, float).reshape(-1), np.asarray(J, float).reshape(-1, n), lo, hi
 
     def theta(self, x):
         return self.lo + self.span * np.asarray(x, float)
@@ -116,10 +130,13 @@ def _scaled(spec, start):
         lbg.append(c.lo / gn)
         ubg.append(c.hi / gn)
         names.append(c.name)
-    g = ca.Function("outer_g", [x], [ca.vertcat(*exprs) if exprs else ca.SX(0, 1)])
+    gx = ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
+    g = ca.Function("outer_g", [x], [gx])
+    G = ca.vertcat(gx, x)
+    GJ = ca.Function("outer_GJ", [x], [G, ca.densify(ca.jacobian(G, x))])
     gx0 = -start.gradient * span / start.area
     return _Scaled(lo, span, float(start.area), 1.0 / max(float(np.linalg.norm(gx0)), 1e-300), g,
-                   np.array(lbg), np.array(ubg), tuple(names))
+                   np.array(lbg), np.array(ubg), tuple(names), GJ)
 
 
 def _objective(evaluator, S: _Scaled):
@@ -134,17 +151,24 @@ def _objective(evaluator, S: _Scaled):
 
 def _run_lfopc(fun, S: _Scaled, x0, options, max_evaluations):
     from ..solvers.lfopc.blackbox import minimize
+    from ..solvers.lfopc.dynamicq import minimize_q
     n = len(x0)
     opts = {**LFOPC_DEFAULTS, **(options or {})}
+    outer = opts.pop("outer")
     flow = {k: opts.pop(k) for k in ("final", "penalty_phases") if k in opts}
-    # the projected phase's KKT test, in the scaled f: half of KKT_TOL (of the area per unit parameter)
+    # the KKT test, in the scaled f: half of KKT_TOL (of the area per unit parameter)
     tol = 0.5 * KKT_TOL * S.span * S.fs
-    r = minimize(fun, x0, g=lambda xx: S.g(xx), lbg=S.lbg, ubg=S.ubg, names=S.names, lbx=np.zeros(n),
-                 ubx=np.ones(n), options=opts, max_evaluations=max_evaluations, kkt_tol=tol, **flow)
+    common = dict(g=lambda xx: S.g(xx), lbg=S.lbg, ubg=S.ubg, names=S.names, lbx=np.zeros(n), ubx=np.ones(n),
+                  max_evaluations=max_evaluations, kkt_tol=tol)
+    if outer == "dynamic-q":
+        r = minimize_q(fun, x0, delta=opts["delta"], **common)
+    else:
+        r = minimize(fun, x0, options=opts, **common, **flow)
     rec = {"name": "lfopc", "status": r.status, "message": r.message, "iterations": r.iterations,
            "evaluations": r.evaluations, "failures": r.failures, "backoffs": r.backoffs,
            "active": list(r.active), "max_violation": r.max_violation, "phases": r.info.get("phases", []),
-           "phase2": r.info.get("phase2"), "projected": r.info.get("projected")}
+           "phase2": r.info.get("phase2"), "projected": r.info.get("projected"), "outer": outer,
+           "models": r.info.get("dynamic_q")}
     return r.x, r.status == "converged", rec
 
 
@@ -214,29 +238,78 @@ class _AreaGrad:
         return self._cb
 
 
+class _KKTStop(ca.Callback):
+    """IPOPT's iteration callback: stop (``User_Requested_Stop``) at the first iterate that is a
+    KKT point by the test LFOPC stops on (:func:`_run_lfopc`'s tolerance, on the projected
+    gradient of the evaluation there).  IPOPT's own test, on its barrier problem, is not met
+    where the traced area jumps by a few 1e-5 between neighbouring designs: on merlet_M3_centroid
+    its line search then wandered about the optimum until the evaluation cap (150 traces)."""
+
+    def __init__(self, S: _Scaled, done: dict, tol, ng):
+        ca.Callback.__init__(self)
+        self.S, self.done, self.tol, self.ng, self.met = S, done, tol, ng, False
+        self.construct("outer_kkt_stop", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        n, name = len(self.S.lo), ca.nlpsol_out(i)
+        size = {"f": 1, "x": n, "lam_x": n, "g": self.ng, "lam_g": self.ng}.get(name)
+        return ca.Sparsity.dense(size, 1) if size is not None else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        from ..solvers.lfopc.projected import kkt
+        x = np.asarray(arg[0], float).reshape(-1)
+        out = self.done.get(x.tobytes())
+        if out is None or _violation(self.S, x) > FEAS_TOL:
+            return [0]
+        G, J, lo, hi = self.S.rows(x)
+        self.met = bool(np.all(np.abs(kkt(out[1], G, J, lo, hi, tol=1e-6)["residual"]) <= self.tol))
+        return [1 if self.met else 0]
+
+
 def _run_ipopt(fun, S: _Scaled, x0, options, max_evaluations):
-    """IPOPT (limited-memory quasi-Newton) on the evaluations.  Its ``max_iter`` does not bound
-    the evaluations (a line search that meets untraceable designs backs off many times), so past
+    """IPOPT (limited-memory quasi-Newton) on the evaluations, stopped at the first iterate that
+    passes the KKT test of LFOPC (:class:`_KKTStop`).  Its ``max_iter`` does not bound the
+    evaluations (a line search that meets untraceable designs backs off many times), so past
     ``max_evaluations`` distinct designs the callbacks answer NaN without tracing (a failed
     evaluation to IPOPT, which then stops within its iterations): the status is then
     ``evaluation budget exhausted``, and the caller reports the best design evaluated."""
     n = len(x0)
-    seen, hit = set(), []
+    done, hit = {}, []
 
     def capped(x):
         key = np.asarray(x, float).tobytes()
-        if key not in seen and len(seen) >= max_evaluations:
+        if key not in done and len(done) >= max_evaluations:
             hit.append(True)
             return None
-        seen.add(key)
-        return fun(x)
+        if key not in done:
+            done[key] = fun(x)
+        return done[key]
     f = _Area(capped, n)
     x = ca.MX.sym("x", n)
-    opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "hessian_approximation": "limited-memory",
-                                           "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
-                                           "max_iter": max(5, max_evaluations // 2), **(options or {})}}
+    stop = _KKTStop(S, done, 0.5 * KKT_TOL * S.span * S.fs, len(S.lbg))
+    opts = {"print_time": False, "iteration_callback": stop,
+            "ipopt": {"print_level": 0, "sb": "yes", "hessian_approximation": "limited-memory",
+                      "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
+                      "max_iter": max(5, max_evaluations // 2), **(options or {})}}
     solver = ca.nlpsol("outer", "ipopt", {"x": x, "f": f(x), "g": S.g(x)}, opts)
     r = solver(x0=x0, lbx=np.zeros(n), ubx=np.ones(n), lbg=S.lbg, ubg=S.ubg)
+    if stop.met:
+        return np.asarray(r["x"], float).reshape(-1), True, {
+            "name": "ipopt", "status": "kkt_point", "success": True,
+            "message": "stopped at an iterate that passes the KKT test (IPOPT: User_Requested_Stop)",
+            "iterations": int(solver.stats().get("iter_count", 0))}
     if hit:
         return np.asarray(r["x"], float).reshape(-1), False, {
             "name": "ipopt", "status": "evaluation budget exhausted", "success": False,
@@ -250,14 +323,7 @@ def _run_ipopt(fun, S: _Scaled, x0, options, max_evaluations):
 def _kkt(spec, S: _Scaled, ev):
     """The KKT residual of the area (maximized) at an evaluated design, in theta units."""
     from ..solvers.lfopc.blackbox import kkt
-    n = len(S.lo)
-    x = S.x(ev.theta)
-    xs = ca.SX.sym("x", n)
-    gexpr = S.g(xs)
-    G = np.concatenate([np.asarray(S.g(x), float).reshape(-1), x])
-    J = np.vstack([np.asarray(ca.Function("J", [xs], [ca.jacobian(gexpr, xs)])(x), float).reshape(-1, n), np.eye(n)])
-    lo = np.concatenate([S.lbg, np.zeros(n)])
-    hi = np.concatenate([S.ubg, np.ones(n)])
+    G, J, lo, hi = S.rows(S.x(ev.theta))
     grad_x = -ev.gradient * S.span                       # minimize -A: d(-A)/dx
     res = kkt(grad_x, G, J, lo, hi, tol=1e-6)
     proj = -res["residual"] / S.span                      # back to dA/dtheta units
@@ -347,16 +413,8 @@ def _project(S: _Scaled, x):
     """x projected onto the feasible set (:func:`casws.solvers.lfopc.projected.project` on the rows
     and the box), x itself when it is feasible."""
     from ..solvers.lfopc.projected import project
-    n = len(x)
-    xs = ca.SX.sym("x", n)
-    G = ca.vertcat(S.g(xs), xs)
-    F = ca.Function("outer_G", [xs], [G, ca.densify(ca.jacobian(G, xs))])
-
-    def Gf(xx):
-        Gv, Jv = F(xx)
-        return np.asarray(Gv, float).reshape(-1), np.asarray(Jv, float).reshape(-1, n)
-    xp, _ = project(Gf, np.asarray(x, float), np.concatenate([S.lbg, np.zeros(n)]),
-                    np.concatenate([S.ubg, np.ones(n)]))
+    _, _, lo, hi = S.rows(x)
+    xp, _ = project(lambda xx: S.rows(xx)[:2], np.asarray(x, float), lo, hi)
     return xp
 
 

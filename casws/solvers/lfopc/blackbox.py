@@ -28,10 +28,10 @@ import numpy as np
 
 from .options import LfopcOptions
 from .phases import Layout, Outcome, initial_state, lfopc_step, phase_report
-from .projected import kkt, projected_phase, violation
+from .projected import active_rows, kkt, projected_phase, violation
 from .step import NPOps
 
-__all__ = ["BlackboxResult", "minimize", "kkt"]
+__all__ = ["BlackboxResult", "Evaluations", "minimize", "kkt"]
 
 
 class _Failed(Exception):
@@ -111,6 +111,17 @@ def _constraints(g, n, lbg, ubg, lbx, ubx):
     return evaluate, lo, hi, bx
 
 
+def setup(x0, g, lbg, ubg, names, lbx, ubx):
+    """``(x0, Gf, lo, hi, names)`` of a black-box problem: x0 as a vector, the augmented rows
+    G = [g; finitely bounded x_j] (:func:`_constraints`), their bounds and names."""
+    x0 = np.asarray(x0, float).reshape(-1)
+    n = x0.size
+    lbx = np.full(n, -np.inf) if lbx is None else np.asarray(lbx, float).reshape(-1)
+    ubx = np.full(n, np.inf) if ubx is None else np.asarray(ubx, float).reshape(-1)
+    Gf, lo, hi, bx = _constraints(g, n, lbg, ubg, lbx, ubx)
+    return x0, Gf, lo, hi, tuple(names) + tuple(f"x[{j}].bound" for j in bx)
+
+
 def _restore(Gf, x, rows, lo, hi, iters=8):
     """Gauss-Newton (minimum-norm steps) onto the rows ``rows`` of G at their bounds, or x unchanged."""
     if not len(rows):
@@ -169,12 +180,8 @@ def minimize(fun, x0, g=None, lbg=(), ubg=(), names=(), lbx=None, ubx=None, opti
     BlackboxResult
     """
     o = options if isinstance(options, LfopcOptions) else LfopcOptions(**(options or {}))
-    x0 = np.asarray(x0, float).reshape(-1)
+    x0, Gf, lo, hi, names = setup(x0, g, lbg, ubg, names, lbx, ubx)
     n = x0.size
-    lbx = np.full(n, -np.inf) if lbx is None else np.asarray(lbx, float).reshape(-1)
-    ubx = np.full(n, np.inf) if ubx is None else np.asarray(ubx, float).reshape(-1)
-    Gf, lo, hi, bx = _constraints(g, n, lbg, ubg, lbx, ubx)
-    names = tuple(names) + tuple(f"x[{j}].bound" for j in bx)
     L = Layout(n=n, npar=0, mg=len(lo))
     delta = 1.0 if o.delta is None else o.delta
     q = _template(L, lo, hi, o, delta)
@@ -225,10 +232,7 @@ def _project(grad_f, Gf, x, lo, hi, fscale, kkt_tol, o, delta, max_backoff):
     P = projected_phase(lambda xx: fscale * grad_f(xx), Gf, x, lo, hi, fscale * np.asarray(kkt_tol, float),
                         delta=delta, dt=o.dt0, m=o.m, delta1=o.delta1, max_iter=o.max_iter,
                         max_backoff=max_backoff, failed=_Failed, exhausted=StopIteration)
-    G, _ = Gf(P.x)
-    scale = np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
-                                                                                           np.abs(hi), 0)))
-    active = (np.isfinite(lo) & (G - lo <= 1e-8 * scale)) | (np.isfinite(hi) & (hi - G <= 1e-8 * scale))
+    active = active_rows(Gf(P.x)[0], lo, hi)
     res = None if P.residual is None else float(np.max(np.abs(P.residual)) / fscale)
     messages = {"converged": f"projected gradient {res:.3g} below the tolerance" if res is not None else "",
                 "max_evaluations": "stopped at the evaluation cap before the projected gradient met its tolerance",
@@ -240,13 +244,11 @@ def _project(grad_f, Gf, x, lo, hi, fscale, kkt_tol, o, delta, max_backoff):
     return P.x, P.status, messages[P.status], P.status == "converged", active, record
 
 
-class _Gradients:
-    """grad f from ``fun``, cached by x, with the count of its calls (``evaluations``) and of
-    those that failed (``failures``).
-
-    A call raises :class:`StopIteration` when an x not in the cache would be the
-    ``max_evaluations + 1``-th evaluation, and :class:`_Failed` where ``fun`` returned None.
-    """
+class Evaluations:
+    """``fun`` cached by x: ``(f, grad f)`` or None where it failed, with the count of its calls
+    (``evaluations``) and of those that failed (``failures``).  A call raises
+    :class:`StopIteration` when an x not in the cache would be the ``max_evaluations + 1``-th
+    evaluation."""
 
     def __init__(self, fun, max_evaluations):
         self.fun, self.max_evaluations = fun, max_evaluations
@@ -259,12 +261,19 @@ class _Gradients:
                 raise StopIteration
             self.evaluations += 1
             out = self.fun(x.copy())
-            self.cache[key] = None if out is None else np.asarray(out[1], float).reshape(-1)
-            if self.cache[key] is None:
-                self.failures += 1
-        if self.cache[key] is None:
-            raise _Failed(x.copy())
+            self.cache[key] = None if out is None else (float(out[0]), np.asarray(out[1], float).reshape(-1))
+            self.failures += out is None
         return self.cache[key]
+
+
+class _Gradients(Evaluations):
+    """grad f of :class:`Evaluations`; raises :class:`_Failed` where ``fun`` returned None."""
+
+    def __call__(self, x):
+        out = super().__call__(x)
+        if out is None:
+            raise _Failed(x.copy())
+        return out[1]
 
 
 def _penalty(L: Layout, Gf, grad_f):

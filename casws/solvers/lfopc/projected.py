@@ -31,12 +31,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["project", "violation", "ProjectedResult", "projected_phase", "kkt"]
+__all__ = ["project", "violation", "active_rows", "ProjectedResult", "projected_phase", "kkt"]
 
 
 def violation(G, lo, hi) -> float:
     """The largest violation of lo <= G <= hi (0 when feasible)."""
     return float(max(0.0, np.max(lo - G, initial=0.0), np.max(G - hi, initial=0.0)))
+
+
+def active_rows(G, lo, hi, rel=1e-8):
+    """The rows of G at a bound: within ``rel`` of it, relative to the bound's size (at least 1)."""
+    scale = np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
+                                                                                           np.abs(hi), 0)))
+    return (np.isfinite(lo) & (G - lo <= rel * scale)) | (np.isfinite(hi) & (hi - G <= rel * scale))
 
 
 def project(Gf, x, lo, hi, iters=20, tol=1e-12):
