@@ -1,8 +1,8 @@
 """Bounded memory (issue 25): the prescribed-workspace NLP, the exchange rounds, the solvers'
 caches and a whole trace.
 
-The measurements run in fresh interpreters (``resource.ru_maxrss`` and ``/proc/self/statm`` of a
-process that did nothing else), so that what the test session has allocated does not count.
+The measurements run in fresh interpreters (``VmHWM`` and ``/proc/self/statm`` of a process that
+did nothing else), so that what the test session has allocated does not count.
 Before the fix the round-0 NLP of ``scripts/bench_memory.py``'s synthesis (72 points, 76
 variables, 432 rows) took 1049 MB to solve with LFOPC (its polish's dense linear algebra as SX:
 n^2 m products), and every exchange round kept its NLP's kernel (LFOPC, 5.5 MB a round here) or
@@ -40,6 +40,12 @@ def rss():
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * resource.getpagesize() / 2**20
 
+def peak():
+    # VmHWM, not ru_maxrss: Linux keeps ru_maxrss across exec, and a child forked from a large
+    # pytest process starts with the parent's resident set as its "maximum"
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:")) / 1024
+
 solver, nb, ni, rounds = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
 spec = build_spec("models/merlet_M3_centroid.yaml",
                   [f"{l}.{s}=-50%:+50%" for l in ("l1", "l2", "l3") for s in ("min", "max")], "stroke", [])
@@ -56,7 +62,7 @@ for _ in range(rounds):
     gc.collect()
     after.append(rss())
 print(json.dumps({"status": res.status, "objective": float(res.f), "rss": after,
-                  "peak": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "peak": peak()}))
 """
 
 
