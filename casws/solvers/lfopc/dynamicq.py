@@ -43,6 +43,7 @@ import numpy as np
 from ...nlp import Problem
 from .blackbox import BlackboxResult, Evaluations, setup
 from .projected import active_rows, kkt, project, violation
+from .solver import LfopcSolver
 
 __all__ = ["minimize_q", "damped_bfgs"]
 
@@ -109,7 +110,6 @@ class _Run:
     """The state of :func:`minimize_q`: the point, its gradient, B, the move limit, the log."""
 
     def __init__(self, ev, Gf, lo, hi, problem, x, start, delta, tol, act_tol):
-        from .solver import LfopcSolver
         self.ev, self.Gf, self.lo, self.hi, self.problem = ev, Gf, lo, hi, problem
         self.solver = LfopcSolver(regime="casadi")   # a model costs microseconds a step: nothing to compile
         self.x, (self.f, self.gr) = x, start
