@@ -5,13 +5,15 @@ total stroke.  Runs casws.optimize's outer loop with LFOPC and with IPOPT (exact
 from the traces), and the baseline: Nelder-Mead (Lagarias et al.'s coefficients) on the same
 traced areas, with the bounds and the stroke budget as a penalty (an invalid or untraceable
 design is +inf).  Reports the area reached, the workspace evaluations (traces), the wall time,
-and the evaluations the gradient methods needed to come within 0.5% of the baseline's best.
-Writes JSON.
+the evaluations each method needed to come within 0.5% of the baseline's best, and within 1e-4
+of the best area the gradient methods reached (the baseline's "> N" when it never did), and the
+two ratios of issue 25: LFOPC's traces over IPOPT's, and the baseline's over each gradient
+method's.  ``lfopc-leapfrog`` is the leap-frog outer loop that Dynamic-Q replaced.  Writes JSON.
 
 Usage::
 
     python scripts/bench_optimize.py [--models haug_standard merlet_M3_centroid] [--baseline-evaluations 400]
-        [--max-evaluations 150] [--out bench_optimize.json]
+        [--max-evaluations 150] [--methods ipopt lfopc nelder-mead lfopc-leapfrog] [--out bench_optimize.json]
 """
 
 from __future__ import annotations
@@ -111,11 +113,13 @@ def baseline(spec, max_evaluations, progress):
             "areas": [e.area for e in ev.history]}
 
 
-def gradient_run(spec, solver, max_evaluations, progress):
+def gradient_run(spec, solver, max_evaluations, progress, outer=None):
     ev = Evaluator(spec, progress=progress)
     t = time.perf_counter()
-    r = maximize_area(spec, ev, solver=solver, max_evaluations=max_evaluations)
-    return {"method": f"{solver} (exact gradients)", "area": r.best.area, "evaluations": ev.count,
+    r = maximize_area(spec, ev, solver=solver, max_evaluations=max_evaluations,
+                      options={"outer": outer} if outer else None)
+    name = f"{solver}{'-' + outer if outer else ''} (exact gradients)"
+    return {"method": name, "area": r.best.area, "evaluations": ev.count,
             "seconds": time.perf_counter() - t, "status": r.status, "kkt_relative": r.kkt.get("relative"),
             "theta": dict(zip(spec.keys, map(float, r.theta))), "areas": [e.area for e in ev.history]}
 
@@ -130,28 +134,63 @@ def first_within(areas, target, rel=5e-3):
     return None
 
 
+def _run(method, spec, args, say):
+    if method == "nelder-mead":
+        return baseline(spec, args.baseline_evaluations, say)
+    solver, _, outer = method.partition("-")
+    return gradient_run(spec, solver, args.max_evaluations, say, outer or None)
+
+
+def _table(stem, runs):
+    """Print one model's rows and the issue's ratios; the rows for the JSON."""
+    # the optimum: the best area a gradient method ended on at a KKT point (a design of larger area
+    # that is not one, such as IPOPT's on merlet_M3_centroid, is the trace's jump of a few 1e-5)
+    grad = [r for r in runs if r["method"] != "nelder-mead (traced areas)"]
+    best = max((r["area"] for r in grad if r.get("status") == "converged"),
+               default=max((r["area"] for r in grad), default=None))
+    nm = next((r for r in runs if r["method"].startswith("nelder")), None)
+    rows = []
+    for r in runs:
+        r["evaluations_to_baseline_best"] = first_within(r["areas"], nm["area"]) if nm else None
+        r["evaluations_to_optimum"] = first_within(r["areas"], best, 1e-4) if best else None
+        to_opt = r["evaluations_to_optimum"]
+        print(f"{stem:20s} {r['method']:34s} {r.get('status') or '':13s} area {r['area']:.7g}  evaluations "
+              f"{r['evaluations']:4d}  to NM's best {r['evaluations_to_baseline_best']}  to 1e-4 of the optimum "
+              f"{to_opt if to_opt else '> ' + str(r['evaluations'])}  {r['seconds']:.0f} s", flush=True)
+        rows.append({"model": stem, **r})
+    by = {r["method"].split(" ")[0]: r for r in runs}
+    if "lfopc" in by and "ipopt" in by:
+        print(f"{stem:20s} LFOPC / IPOPT traces: {by['lfopc']['evaluations'] / by['ipopt']['evaluations']:.2f}")
+    if nm:
+        need = nm["evaluations_to_optimum"] or f"> {nm['evaluations']}"
+        for k in ("lfopc", "ipopt"):
+            if k in by:
+                print(f"{stem:20s} Nelder-Mead to 1e-4 of the optimum: {need}; {k} stops after "
+                      f"{by[k]['evaluations']}, reaches it after {by[k]['evaluations_to_optimum']}")
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", nargs="*", default=["haug_standard", "merlet_M3_centroid"])
     ap.add_argument("--baseline-evaluations", type=int, default=400)
     ap.add_argument("--max-evaluations", type=int, default=150)
+    ap.add_argument("--methods", nargs="+", default=["ipopt", "lfopc", "nelder-mead"],
+                    choices=["ipopt", "lfopc", "nelder-mead", "lfopc-leapfrog"])
     ap.add_argument("--out", default="bench_optimize.json")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--report", metavar="JSON", help="print the table of a saved run (its --out) again; run nothing")
     args = ap.parse_args(argv)
+    if args.report:
+        saved = json.loads(Path(args.report).read_text())
+        for stem in dict.fromkeys(r["model"] for r in saved):
+            _table(stem, [{k: v for k, v in r.items() if k != "model"} for r in saved if r["model"] == stem])
+        return 0
     say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     rows = []
     for stem in args.models:
         spec = spec_of(stem)
-        runs = [gradient_run(spec, "ipopt", args.max_evaluations, say),
-                gradient_run(spec, "lfopc", args.max_evaluations, say),
-                baseline(spec, args.baseline_evaluations, say)]
-        ref = runs[-1]["area"]
-        for r in runs:
-            r["evaluations_to_baseline_best"] = first_within(r["areas"], ref)
-            rows.append({"model": stem, **r})
-            print(f"{stem:20s} {r['method']:28s} area {r['area']:.6g}  evaluations {r['evaluations']:4d}  "
-                  f"within 0.5% of the baseline's best after {r['evaluations_to_baseline_best']}  "
-                  f"{r['seconds']:.0f} s", flush=True)
+        rows += _table(stem, [_run(m, spec, args, say) for m in args.methods])
     Path(args.out).write_text(json.dumps(rows, indent=1) + "\n")
     return 0
 
