@@ -7,8 +7,17 @@ are the same and their working points differ by at most 1e-6 of the
 workspace diameter.  A sub-problem on which *both* solvers fail (LFOPC's
 polish and IPOPT's restoration giving up on the same start) is no
 disagreement between them: it is counted and listed apart, as "both
-failed".  Every disagreement is listed, never averaged away; the exit
-status is 0 when there is none.
+failed".  The least squares of the corners (bifurcation points (3.22)/(3.23),
+P-I points (4.2.6)) are judged as the tracer uses them: a solution is a
+zero residual (f <= :data:`ZERO`) within two chords of the start (the tracer
+inserts a corner only between the neighbours it starts from), anything else
+is no corner.  Both
+solvers without a solution is "both failed"; both with one, at different
+points, is "several solutions" (a least squares whose solution set is not a
+point: the active constraints meet along a curve, or the corner has mirror
+images, as the three of a symmetric design), listed apart too.  Every
+disagreement is listed, never averaged away; the exit status is 0 when
+there is none.
 
 Writes ``DIR/crosscheck.json`` (one record per sub-problem), and
 ``DIR/crosscheck.md`` with a summary table, the boundaries traced by the two
@@ -31,6 +40,11 @@ __all__ = ["crosscheck", "write_report", "main"]
 
 SCHEMA = "casws.crosscheck/1"
 AGREE = 1e-6          # |du| at most this fraction of the workspace diameter
+#: The residual of a least squares below which the tracer takes its solution for a corner
+#: (casws.tracing.bifurcation, casws.tracing.pi_points).
+ZERO = 1e-14
+#: The sub-problem kinds that are least squares (the tracer's labels).
+LEAST_SQUARES = ("bifurcation", "pi_point", "crossing")
 
 
 def _point(problem, x):
@@ -59,6 +73,8 @@ def crosscheck(model, method: str = "chord", trace_solver: str = "lfopc", solver
         if s not in workspaces:
             workspaces[s] = trace_workspace(model, method=method, solver=s)
     diam = max(ws.diameter for ws in workspaces.values())
+    # a corner counts where the tracer would insert it: within two chords of its start (between)
+    reach = 2.0 * float(workspaces[trace_solver].options.get("chord_length") or diam)
     backends = {s: get_solver(s) for s in solvers}
     rows = []
     for i, (kind, problem, x0, p, rec_r) in enumerate(rec):
@@ -75,18 +91,13 @@ def crosscheck(model, method: str = "chord", trace_solver: str = "lfopc", solver
             row[s] = {"u": u, "w": w, "f": r.f, "success": r.success, "status": r.status,
                       "max_violation": r.max_violation, "active": list(r.active),
                       "seconds": time.perf_counter() - t}
-        a, b = (res[s] for s in solvers)
-        du = float(np.hypot(*(problem.decode_u(a.x) - problem.decode_u(b.x))))
-        row["du"] = du
-        row["du_rel"] = du / diam if diam > 0 else du
-        row["same_active"] = set(a.active) == set(b.active)
-        row["agree"] = bool(a.success and b.success and row["same_active"] and row["du_rel"] <= AGREE)
-        row["both_failed"] = not (a.success or b.success)
-        rows.append(row)
+        rows.append(_verdict(row, problem, kind, *(res[s] for s in solvers), diam, x0, reach))
     n = len(rows)
     agree = sum(r["agree"] for r in rows)
     both = sum(r["both_failed"] for r in rows)
-    summary = {"subproblems": n, "agree": agree, "both_failed": both, "disagree": n - agree - both,
+    several = sum(r["several_solutions"] for r in rows)
+    summary = {"subproblems": n, "agree": agree, "both_failed": both, "several_solutions": several,
+               "disagree": n - agree - both - several,
                "max_du_rel": max((r["du_rel"] for r in rows), default=0.0),
                "max_du_rel_agreeing": max((r["du_rel"] for r in rows if r["agree"]), default=0.0)}
     for s in solvers:
@@ -97,6 +108,24 @@ def crosscheck(model, method: str = "chord", trace_solver: str = "lfopc", solver
     return {"model": model.name, "method": method, "trace_solver": trace_solver, "solvers": list(solvers),
             "diameter": diam, "agree_tolerance": AGREE, "subproblems": rows, "summary": summary,
             "workspaces": workspaces}
+
+
+def _verdict(row, problem, kind, a, b, diam, x0, reach) -> dict:
+    """The row with its verdict: ``agree``, ``both_failed``, ``several_solutions`` (module docstring)."""
+    du = float(np.hypot(*(problem.decode_u(a.x) - problem.decode_u(b.x))))
+    row["du"] = du
+    row["du_rel"] = du / diam if diam > 0 else du
+    row["same_active"] = set(a.active) == set(b.active)
+    if kind in LEAST_SQUARES:
+        u0 = problem.decode_u(x0)
+        ok_a, ok_b = (bool(r.success and r.f <= ZERO and np.hypot(*(problem.decode_u(r.x) - u0)) <= reach)
+                      for r in (a, b))
+    else:
+        ok_a, ok_b = bool(a.success), bool(b.success)
+    row["agree"] = bool(ok_a and ok_b and row["same_active"] and row["du_rel"] <= AGREE)
+    row["both_failed"] = not (ok_a or ok_b)
+    row["several_solutions"] = bool(kind in LEAST_SQUARES and ok_a and ok_b and not row["agree"])
+    return row
 
 
 def write_report(result: dict, out_dir) -> Path:
@@ -145,13 +174,18 @@ def write_report(result: dict, out_dir) -> Path:
              f"| area of its own trace | {s[a]['area']:.8g} | {s[b]['area']:.8g} |",
              f"| trace complete | {s[a]['complete']} | {s[b]['complete']} |", "",
              f"**{s['agree']} of {s['subproblems']} agree**, {s['disagree']} disagree, {s['both_failed']} both "
-             f"failed; largest |du| / diameter {s['max_du_rel']:.3g} ({s['max_du_rel_agreeing']:.3g} among those "
-             "that agree).", "",
+             f"failed, {s['several_solutions']} with several solutions; largest |du| / diameter "
+             f"{s['max_du_rel']:.3g} ({s['max_du_rel_agreeing']:.3g} among those that agree).", "",
              "![boundaries](crosscheck_boundaries.png)", "", "![differences](crosscheck_differences.png)", ""]
     rows = result["subproblems"]
-    lines += _listing("Disagreements", [r for r in rows if not r["agree"] and not r["both_failed"]], a, b)
+    lines += _listing("Disagreements", [r for r in rows if not (r["agree"] or r["both_failed"] or
+                                                                r["several_solutions"])], a, b)
     lines += _listing("Both failed", [r for r in rows if r["both_failed"]], a, b,
-                      "Neither solver solved these from the trace's start: no disagreement between them.")
+                      "Neither solver solved these from the trace's start (a least squares: no zero "
+                      f"residual, f > {ZERO:g}): no disagreement between them.")
+    lines += _listing("Several solutions", [r for r in rows if r["several_solutions"]], a, b,
+                      f"Least squares that both solvers solved (f <= {ZERO:g}) at different points: the "
+                      "problem's solution set is not one point.")
     md = out / "crosscheck.md"
     write_text(md, "\n".join(lines) + "\n")
     return md
@@ -188,7 +222,8 @@ def main(argv=None) -> int:
         md = write_report(res, args.out)
         s = res["summary"]
         print(f"{res['model']}: {s['agree']} of {s['subproblems']} sub-problems agree, {s['disagree']} disagree, "
-              f"{s['both_failed']} both failed; largest |du| / diameter {s['max_du_rel']:.3g}; report {md}")
+              f"{s['both_failed']} both failed, {s['several_solutions']} with several solutions; largest "
+              f"|du| / diameter {s['max_du_rel']:.3g}; report {md}")
         return 0 if s["disagree"] == 0 else 1
 
 

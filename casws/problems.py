@@ -189,8 +189,8 @@ def model_constraints(model, u, w, fixed_w=False):
     """Scaled margins of the model's inequality constraints and their unit factors.
 
     Returns ``(g, names, gscale)``: g >= 0 when satisfied, length margins
-    divided by L (4.2.8); ``gscale`` turns them back into the constraint's own
-    unit.  The model's numbers are the symbols of :func:`_design` (parameter ``design``).
+    divided by L (4.2.8), kappa's by L sum_i 1 / l_i^min (its steepness in the
+    scaled u); ``gscale`` turns them back into the constraint's own unit.  The model's numbers are the symbols of :func:`_design` (parameter ``design``).
     With ``fixed_w`` the orientation limits (2.3) are left out: phi is a
     parameter there, checked by the caller, and its constant margins would only
     look active.
@@ -198,8 +198,14 @@ def model_constraints(model, u, w, fixed_w=False):
     gm, theta, Ls, _ = _design(model)
     m = gm.margin_expr(u, w, theta)
     L = model.length_scale
-    gscale = np.array([L if unit == "length" else 1.0 for unit in model.constraint_units])
-    div = ca.vertcat(*[Ls if unit == "length" else 1.0 for unit in model.constraint_units])
+    # kappa (unit "index") moves by up to about L sum_i 1 / l_i^min per unit of the scaled u
+    # (casws.singularity, the slack's bound): divided by that, its rows are as steep as the
+    # lengths', so that a least squares mixing them is not dominated by kappa's
+    kscale = L * sum(1.0 / leg.min for leg in model.legs)
+    ks = Ls * sum(1.0 / lo for lo in gm.geometry(theta).leg_min)
+    unit_of = {"length": (L, Ls), "index": (kscale, ks)}
+    gscale = np.array([unit_of.get(unit, (1.0, 1.0))[0] for unit in model.constraint_units])
+    div = ca.vertcat(*[unit_of.get(unit, (1.0, 1.0))[1] for unit in model.constraint_units])
     g, names = m / div, model.constraint_names
     if fixed_w and model.has_w and model.orientation:
         keep = [i for i, n in enumerate(names) if not n.startswith("phi.")]

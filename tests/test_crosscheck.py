@@ -104,3 +104,27 @@ def test_crosscheck_both_failed_is_no_disagreement(tmp_path, monkeypatch, capsys
         if not only_both:
             assert "| 5 | " in md.split("## Disagreements", 1)[1].split("## Both failed")[0]
         assert f"{s['disagree']} disagree, 1 both failed" in capsys.readouterr().out
+
+
+def test_least_squares_are_judged_as_the_tracer_uses_them():
+    """A corner's least squares: a zero residual (f <= 1e-14) within two chords of the start is a
+    solution; both solvers solving it at different points is 'several solutions', neither 'both
+    failed', one of them a disagreement; other kinds keep the solvers' own success."""
+    from types import SimpleNamespace as R
+    from casws.nlp import Problem
+    import casadi as ca
+    z = ca.SX.sym("z", 2)
+    prob = Problem.from_expressions("bifurcation", z, ca.sumsqr(z), index={"u": slice(0, 2)})
+
+    def res(x, f, success=True):
+        return R(x=np.array(x, float), f=f, success=success, active=())
+
+    def verdict(a, b, kind="bifurcation"):
+        row = cc._verdict({}, prob, kind, a, b, 10.0, np.zeros(2), 1.0)
+        return [k for k in ("agree", "both_failed", "several_solutions") if row[k]] or ["disagree"]
+    assert verdict(res([0.1, 0], 1e-20), res([0.1, 1e-7], 1e-22)) == ["agree"]
+    assert verdict(res([0.1, 0], 1e-20), res([-0.5, 0], 1e-25)) == ["several_solutions"]
+    assert verdict(res([0.1, 0], 1e-20), res([0.3, 0], 7.9e-3)) == ["disagree"]
+    assert verdict(res([0.1, 0], 1e-3), res([0.3, 0], 7.9e-3)) == ["both_failed"]
+    assert verdict(res([3.0, 0], 1e-30), res([0.2, 0], 1e-3)) == ["both_failed"]      # 3 chords away: no corner
+    assert verdict(res([0.1, 0], 0.5), res([0.3, 0], 0.1), kind="chord") == ["disagree"]
