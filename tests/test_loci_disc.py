@@ -132,14 +132,15 @@ def test_two_leg_disc_is_the_nearest_circle():
 
 
 def test_maximal_disc_solvers_agree_and_the_disc_is_inside():
-    """The maximal class of IBEX (|kappa| >= 0.2 in it): LFOPC and IPOPT give one radius to a relative
-    1e-9; the circle of 0.999999 r is inside by the exact membership, and the nearest point is on the
-    boundary (a non-member within 1e-7 of it)."""
-    m = load_model(IBEX)
+    """The maximal class (some phi: the least ray exit, Brent on the direction, and the corners) of
+    haug_standard: LFOPC and IPOPT give one radius to a relative 1e-9; the circle of 0.999999 r is
+    inside by the exact membership, and a non-member lies within 1e-7 of the nearest point."""
+    m = load_model(MODELS / "haug_standard.yaml")
+    centres = ((1.126, 1.197), (1.094, 1.534), (0.778, 1.309))
     radii = {}
     for solver in ("lfopc", "ipopt"):
         ws = casws.trace_workspace(m, solver=solver)
-        for centre in ((0.0, 0.0), (0.8, -0.3), (0.1, -0.75)):
+        for centre in centres:
             d = largest_disc(ws, centre, model=m)
             assert d["refined"]
             radii.setdefault(centre, []).append((d["radius"], np.array(d["point"])))

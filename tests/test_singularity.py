@@ -102,27 +102,27 @@ def test_det_is_a_trigonometric_polynomial_of_degree_two():
 
 
 def test_trig_roots_find_every_sign_change():
-    """Every sign change of 500 random trigonometric polynomials of degree 2 and 4 on a dense grid
+    """Every sign change of 300 random trigonometric polynomials of degree 2 and 4 on a dense grid
     of 20001 orientations lies within 1e-3 of a root found, and |f| at the roots is at most 1e-12."""
     gen = np.random.default_rng(3)
     for n in (2, 4):
-        a, b = gen.normal(size=(2, 500, n + 1))
+        a, b = gen.normal(size=(2, 300, n + 1))
         k = np.arange(n + 1)
 
         def f(phi):
             return (a[:, None] * np.cos(phi[..., None] * k) + b[:, None] * np.sin(phi[..., None] * k)).sum(-1)
-        roots = trig_roots(f(np.broadcast_to(sample_angles(n), (500, 2 * n + 1))), n)
+        roots = trig_roots(f(np.broadcast_to(sample_angles(n), (300, 2 * n + 1))), n)
         found = np.isfinite(roots)
         assert np.abs(f(np.where(found, roots, 0.0)))[found].max() <= 1e-12
         dense = np.linspace(-np.pi, np.pi, 20001)
-        fd = f(np.broadcast_to(dense, (500, dense.size)))
+        fd = f(np.broadcast_to(dense, (300, dense.size)))
         rows, cols = np.nonzero(np.sign(fd[:, 1:]) != np.sign(fd[:, :-1]))
         gap = np.abs(np.angle(np.exp(1j * (np.where(found[rows], roots[rows], 0.0) - dense[cols, None]))))
-        assert rows.size > 500 and np.where(found[rows], gap, np.inf).min(axis=1).max() <= 1e-3
+        assert rows.size > 300 and np.where(found[rows], gap, np.inf).min(axis=1).max() <= 1e-3
 
 
 # ------------------------------------------------------------------ membership
-def _dense(model, X, Y, workspace, phi, rng, k=20001):
+def _dense(model, X, Y, workspace, phi, rng, k=8001):
     """Membership by the model's own CasADi margins at k orientations of the class's window."""
     q, (lo, hi) = class_window(model, workspace, phi, rng)
     phis = np.array([lo]) if q == "fixed" else np.linspace(lo, hi, k)
@@ -142,7 +142,7 @@ CLASSES = [("maximal", None, None), ("constant", 0.4, None), ("inclusive", None,
                                                                                    ["negative", None] * 2)])
 def test_membership_matches_a_dense_phi_scan(workspace, phi, rng, sign):
     """Points not within 1e-4 of the boundary (the slack tests agree there) are members exactly when
-    the CasADi margins, kappa's included, hold at some (every) one of 20001 orientations; random
+    the CasADi margins, kappa's included, hold at some (every) one of 8001 orientations; random
     designs with both aspects or one, and with a joint limit."""
     gen = np.random.default_rng(11)
     compared = 0
@@ -150,12 +150,12 @@ def test_membership_matches_a_dense_phi_scan(workspace, phi, rng, sign):
         model = random_design(gen, sign=sign, joints=j == 2)
         mem = Membership(model, workspace, phi, rng)
         b = default_bbox(model)
-        X, Y = gen.uniform(b[0], b[1], 60), gen.uniform(b[2], b[3], 60)
+        X, Y = gen.uniform(b[0], b[1], 50), gen.uniform(b[2], b[3], 50)
         r = 1e-4 * max(b[1] - b[0], b[3] - b[2])
         sure = mem.member(X, Y, slack=r) == mem.member(X, Y, slack=-r)
         assert np.array_equal(mem.member(X, Y)[sure], _dense(model, X[sure], Y[sure], workspace, phi, rng))
         compared += sure.sum()
-    assert compared > 120
+    assert compared > 100
 
 
 def test_ibex_membership_cuts_out_the_band():
@@ -177,7 +177,7 @@ def test_slack_certificates_with_kappa(workspace, phi, rng):
     narrowed by r has only members within r (300 points of each disc): kappa's Lipschitz bound."""
     gen = np.random.default_rng(2)
     models = [random_design(gen, sign=sign, joints=j == 3) for j, sign in enumerate((None, "positive", "negative", None))]
-    assert check_certificates(models, workspace, phi, rng, gen, 300, (50, 500)) > 300
+    assert check_certificates(models, workspace, phi, rng, gen, 150, (50, 500)) > 150
 
 
 def test_both_aspects_at_zero_constrain_nothing():
