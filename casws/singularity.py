@@ -25,8 +25,7 @@ exact from those samples, and with tan(theta / 2) = t about a turn phi0 the poly
 ``Q (1 + t^2)^n`` of degree 2n has real coefficients, whose roots are the eigenvalues of its
 companion matrix (batched over points).  phi0 puts t = infinity at the sample where |Q| is
 largest, so the leading coefficient never vanishes; every eigenvalue within a loose tolerance
-of the real axis is kept (an extra candidate costs one more test) and polished by Newton's
-method on the trigonometric series.  With |t| below :data:`SMALL` the roots of D stand for
+of the real axis is kept (an extra candidate costs one more test).  With |t| below :data:`SMALL` the roots of D stand for
 those of Q (they differ by less than t / |dkappa/dphi|, the order of the membership's TOL).
 
 The slack
@@ -126,7 +125,8 @@ def trig_roots(samples, n, window=None) -> np.ndarray:
     c = samples @ F.T                                            # (N, 2n + 1): c_{-n}..c_n
     big = np.abs(samples).max(axis=1)
     ok = big > 0
-    if window is not None and ok.any():
+    if window is not None and window[1] - window[0] < math.pi and ok.any():
+        # (over half a turn or more the bound rarely proves anything: kappa changes sign there)
         ok[ok] = ~_root_free(c[ok], n, window)
     if not ok.any():
         return out
@@ -142,22 +142,11 @@ def trig_roots(samples, n, window=None) -> np.ndarray:
     M[:, :, -1] = -a[:, :-1] / a[:, -1:]
     ev = np.linalg.eigvals(M)
     real = np.abs(ev.imag) <= _IMAG * (1.0 + np.abs(ev.real))
+    # (a simple root comes out of the eigenvalues to about 1e-14; Newton's method would not move a
+    # near-double one, whose roots the eigenvalues give to about 1e-8, far inside TOL's band)
     phi = np.where(real, phi0[:, None] + 2.0 * np.arctan(ev.real), np.nan)
-    rows, cols = np.nonzero(real)
-    phi[rows, cols] = _polish(c[rows], k, phi[rows, cols])
     out[ok] = np.mod(phi + math.pi, _TWO_PI) - math.pi
     return out
-
-
-def _polish(c, k, phi):
-    """One step of Newton's method on f(phi) = sum_k c_k e^(i k phi) from each root (c (m, 2n + 1),
-    phi (m,)), kept only where it is small (a double root has f' = 0)."""
-    e = np.exp(1j * phi[:, None] * k)
-    f = (e * c).sum(-1).real
-    d = (e * (1j * k * c)).sum(-1).real
-    with np.errstate(divide="ignore", invalid="ignore"):
-        step = f / d
-    return np.where(np.isfinite(step) & (np.abs(step) < 1e-3), phi - step, phi)
 
 
 #: Half-width (radians) of the pieces of a window that :func:`_root_free` bounds one at a time.
