@@ -12,15 +12,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .errors import ModelError
 from .fileio import load_json, save_figure, write_json
 from .geometry import dist_to_polyline, segment_distances, shoelace, winding
+from .result_check import ORIENTATION_COORDS, SCHEMA, check_result, point_coords, slice_title
 
 __all__ = ["BoundaryPoint", "Loop", "Workspace", "SCHEMA", "plot_figure", "shoelace", "winding", "dist_to_polyline",
            "segment_distances", "check_result"]
-
-SCHEMA = "casws.result/1"
-
 
 _XY = namedtuple("_XY", "x y")       # a marker's place in Workspace.plot
 
@@ -96,6 +93,13 @@ class Workspace:
     disc : dict or None
         The largest disc about a centre (``--largest-disc``, :meth:`largest_disc`); written as
         ``largest_disc`` when set.
+    slice : dict or None
+        A spatial plane's fixed coordinates (:mod:`casws.spatial`): ``{"z", "orientation"}`` (a
+        slice, points x, y) or ``{"position", "yaw"}`` (an orientation workspace, points roll,
+        pitch in radians, area in rad^2); None for a planar result.
+    coords, units : (str, str)
+        The names and units (``"length"``, ``"angle"``) of the traced coordinates, which a point
+        stores as ``x`` and ``y``: ``("x", "y")``, or ``("roll", "pitch")`` (written by name).
     manipulator : Manipulator or None
         The model the trace was made from (not written; :meth:`largest_disc` needs it).
     """
@@ -116,6 +120,9 @@ class Workspace:
     gradient: dict | None = None
     singular_loci: list | None = None
     disc: dict | None = None
+    slice: dict | None = None
+    coords: tuple = ("x", "y")
+    units: tuple = ("length", "length")
     manipulator: object = field(default=None, repr=False, compare=False)
 
     def __getstate__(self):
@@ -209,6 +216,8 @@ class Workspace:
     @property
     def workspace_title(self) -> str:
         """The class with its orientation data in degrees, e.g. ``total, phi in [-15, 15] deg``."""
+        if self.slice is not None:
+            return slice_title(self.slice)
         o = self.orientation or {}
         if "phi" in o:
             return f"{self.workspace}, phi = {math.degrees(o['phi']):.4g} deg"
@@ -222,7 +231,8 @@ class Workspace:
         s = self.stats
         lines = [
             f"model: {self.model}   method: {self.method}   solver: {self.solver}   workspace: {self.workspace_title}",
-            f"components: {self.n_components}   voids: {self.n_voids}   area: {self.area:.6g}",
+            f"components: {self.n_components}   voids: {self.n_voids}   area: {self.area:.6g}"
+            + (" rad^2" if self.units[0] == "angle" else ""),
             f"bifurcation points: {len(self.bifurcation_points)}   P-I points: {len(self.pi_points)}",
             f"sub-problems: {s.get('subproblems', 0)} solved, {s.get('failed', 0)} failed   "
             f"seconds: {s.get('seconds', 0.0):.3f}",
@@ -265,14 +275,24 @@ class Workspace:
             "pi_points": len(self.pi_points),
             "radiating_points": [list(map(float, p)) for p in self.radiating_points],
             "loops": [{"component": lp.component, "kind": lp.kind, "closed": lp.closed,
-                       "points": [asdict(p) for p in lp.points]} for lp in self.loops],
+                       "points": [self._point_dict(p) for p in lp.points]} for lp in self.loops],
             "stats": dict(self.stats),
             "base": {k: list(v) for k, v in self.base.items()},
             "options": dict(self.options),
             **({} if self.gradient is None else {"gradient": dict(self.gradient)}),
             **({} if self.singular_loci is None else {"singular_loci": list(self.singular_loci)}),
             **({} if self.disc is None else {"largest_disc": dict(self.disc)}),
+            **({} if self.slice is None else {"slice": dict(self.slice)}),
         }
+
+    def _point_dict(self, p) -> dict:
+        """A point of the document: its coordinates by name (an orientation plane's: roll and
+        pitch, without phi)."""
+        d = asdict(p)
+        if self.coords != ("x", "y"):
+            d = {self.coords[0]: d.pop("x"), self.coords[1]: d.pop("y"), **d}
+            d.pop("phi")
+        return d
 
     def to_json(self, path) -> None:
         """Write the ``casws.result/1`` JSON to ``path`` (atomically, :func:`casws.fileio.write_json`)."""
@@ -289,8 +309,9 @@ class Workspace:
             follow the schema's structure (casws/schemas/result-1.json).
         """
         check_result(d, str(source))
+        coords = point_coords(d)
         loops = [Loop(component=lp["component"], kind=lp["kind"], closed=lp["closed"],
-                      points=[BoundaryPoint(**p) for p in lp["points"]]) for lp in d["loops"]]
+                      points=[_read_point(p, coords) for p in lp["points"]]) for lp in d["loops"]]
         return cls(model=d["model"], method=d["method"], solver=d["solver"], loops=loops,
                    workspace=d.get("workspace", "maximal"), complete=d.get("complete", True),
                    missing=list(d.get("missing", [])), limitations=list(d.get("limitations", [])),
@@ -298,7 +319,8 @@ class Workspace:
                    stats=dict(d.get("stats", {})), base={k: tuple(v) for k, v in d.get("base", {}).items()},
                    options=dict(d.get("options", {})), orientation=d.get("orientation"),
                    gradient=None if d.get("gradient") is None else dict(d["gradient"]),
-                   singular_loci=d.get("singular_loci"), disc=d.get("largest_disc"))
+                   singular_loci=d.get("singular_loci"), disc=d.get("largest_disc"), slice=d.get("slice"),
+                   coords=coords, units=("angle",) * 2 if coords == ORIENTATION_COORDS else ("length",) * 2)
 
     @classmethod
     def from_json(cls, path) -> "Workspace":
@@ -362,6 +384,10 @@ class Workspace:
         if not self.complete:
             title += " INCOMPLETE"
         ax.set_title(title, fontsize=9)
+        if self.slice is not None:
+            unit = " (rad)" if self.units[0] == "angle" else ""
+            ax.set_xlabel(self.coords[0] + unit, fontsize=8)
+            ax.set_ylabel(self.coords[1] + unit, fontsize=8)
         ax.set_aspect("equal")
         ax.autoscale_view()
         return ax
@@ -435,106 +461,8 @@ def plot_figure(ticks=0):
     return fig, ax
 
 
-# ------------------------------------------------------------ reading back
-def _need(ok, src, key, what):
-    if not ok:
-        raise ModelError(src, key, what)
-
-
-def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _check_point(p, src, key):
-    _need(isinstance(p, dict), src, key, "must be an object (a boundary point)")
-    for name in ("x", "y"):
-        _need(_is_num(p.get(name)), src, f"{key}.{name}", f"must be a finite number, got {p.get(name)!r}")
-    extra = set(p) - _POINT_KEYS
-    _need(not extra, src, f"{key}.{min(extra) if extra else ''}", "unknown key")
-    _need(p.get("phi") is None or _is_num(p["phi"]), src, f"{key}.phi", "must be a finite number or null")
-    legs = p.get("legs", [])
-    _need(isinstance(legs, list) and all(_is_num(v) for v in legs), src, f"{key}.legs", "must be a list of numbers")
-    active = p.get("active", [])
-    _need(isinstance(active, list) and all(isinstance(v, str) for v in active), src, f"{key}.active",
-          "must be a list of constraint names")
-    for flag in ("bifurcation", "pi_point"):
-        _need(isinstance(p.get(flag, False), bool), src, f"{key}.{flag}", "must be true or false")
-    _need(p.get("label") is None or isinstance(p["label"], str), src, f"{key}.label", "must be text or null")
-
-
-_POINT_KEYS = {"x", "y", "phi", "legs", "active", "bifurcation", "label", "pi_point"}
-
-
-def check_result(d, src="<dict>") -> None:
-    """Check the structure of a ``casws.result/1`` document (what :meth:`Workspace.from_dict` reads),
-    in time linear in its size.
-
-    Raises
-    ------
-    casws.ModelError
-        ``<src>: <key path>: <what is wrong>``.
-    """
-    _need(isinstance(d, dict), src, "(top level)", f"must be a {SCHEMA} object, got {type(d).__name__}")
-    _need(d.get("schema") == SCHEMA, src, "schema", f"not a {SCHEMA} document (schema {d.get('schema')!r})")
-    for name in ("model", "method", "solver"):
-        _need(isinstance(d.get(name), str), src, name, "must be text")
-    _need(isinstance(d.get("workspace", "maximal"), str), src, "workspace", "must be text")
-    _need(isinstance(d.get("complete", True), bool), src, "complete", "must be true or false")
-    missing = d.get("missing", [])
-    _need(isinstance(missing, list) and all(isinstance(m, str) for m in missing), src, "missing",
-          "must be a list of text")
-    for name in ("stats", "options"):
-        _need(isinstance(d.get(name, {}), dict), src, name, "must be an object")
-    grad = d.get("gradient")
-    _need(grad is None or (isinstance(grad, dict) and all(_is_num(v) for v in grad.values())), src, "gradient",
-          "must be an object of numbers (dA/dKEY) or null")
-    _need(d.get("orientation") is None or isinstance(d["orientation"], dict), src, "orientation",
-          "must be an object or null")
-    _check_extras(d, src)
-    pairs = [("radiating_points", i, v) for i, v in enumerate(_as_list(d, "radiating_points", src))]
-    base = d.get("base", {})
-    _need(isinstance(base, dict), src, "base", "must be an object")
-    pairs += [("base", k, v) for k, v in base.items()]
-    for name, k, v in pairs:
-        key = f"{name}[{k}]" if isinstance(k, int) else f"{name}.{k}"
-        _need(isinstance(v, list) and len(v) == 2 and all(_is_num(t) for t in v), src, key,
-              "must be a point [x, y] of two finite numbers")
-    for i, lp in enumerate(_as_list(d, "loops", src, required=True)):
-        key = f"loops[{i}]"
-        _need(isinstance(lp, dict), src, key, "must be an object (a loop)")
-        _need(isinstance(lp.get("component"), int) and not isinstance(lp.get("component"), bool), src,
-              f"{key}.component", "must be an integer")
-        _need(lp.get("kind") in ("outer", "void"), src, f"{key}.kind", f"must be 'outer' or 'void', got {lp.get('kind')!r}")
-        _need(isinstance(lp.get("closed"), bool), src, f"{key}.closed", "must be true or false")
-        for j, p in enumerate(_as_list(lp, "points", src, required=True, prefix=f"{key}.")):
-            _check_point(p, src, f"{key}.points[{j}]")
-
-
-def _check_extras(d, src) -> None:
-    """``singular_loci`` and ``largest_disc``, when present."""
-    for i, curve in enumerate(_as_list(d, "singular_loci", src)):
-        key = f"singular_loci[{i}]"
-        _need(isinstance(curve, dict) and isinstance(curve.get("closed"), bool), src, key,
-              "must be an object with points and closed")
-        for j, p in enumerate(_as_list(curve, "points", src, required=True, prefix=f"{key}.")):
-            _need(isinstance(p, dict) and _is_num(p.get("x")) and _is_num(p.get("y")), src, f"{key}.points[{j}]",
-                  "must be a point {x, y} of two finite numbers")
-    disc = d.get("largest_disc")
-    if disc is not None:
-        _need(isinstance(disc, dict), src, "largest_disc", "must be an object")
-        for name in ("center", "point"):
-            v = disc.get(name)
-            _need(isinstance(v, list) and len(v) == 2 and all(_is_num(t) for t in v), src, f"largest_disc.{name}",
-                  "must be a point [x, y] of two finite numbers")
-        _need(_is_num(disc.get("radius")) and disc["radius"] >= 0, src, "largest_disc.radius",
-              "must be a number >= 0")
-        _need(isinstance(disc.get("active"), list) and all(isinstance(n, str) for n in disc["active"]), src,
-              "largest_disc.active", "must be a list of constraint names")
-
-
-def _as_list(d, name, src, required=False, prefix=""):
-    if name not in d:
-        _need(not required, src, f"{prefix}{name}", "missing required key")
-        return []
-    _need(isinstance(d[name], list), src, f"{prefix}{name}", "must be a list")
-    return d[name]
+def _read_point(p, coords) -> BoundaryPoint:
+    if coords == ("x", "y"):
+        return BoundaryPoint(**p)
+    q = dict(p)
+    return BoundaryPoint(x=q.pop(coords[0]), y=q.pop(coords[1]), phi=None, **q)

@@ -230,6 +230,8 @@ class SpatialManipulator:
     pose_names = ("X", "Y", "Z", "ROLL", "PITCH", "YAW")
     #: No hidden coordinate: every pose coordinate of a plane is traced or fixed.
     has_w = False
+    #: No singularity constraint (the planar tracer's kappa widths look for one).
+    singularity = None
 
     def __repr__(self):
         return f"SpatialManipulator({self.name!r}, legs={len(self.legs)})"

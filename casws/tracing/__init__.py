@@ -100,27 +100,35 @@ tracer         the driver and the result
 from __future__ import annotations
 
 from .options import METHODS, StopTrace, TraceError, TraceOptions
-from .tracer import GUARANTEE_CELLS, trace
+from .tracer import GUARANTEE_CELLS, trace, trace_plane
 
-__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS", "GUARANTEE_CELLS", "trace", "trace_workspace"]
+__all__ = ["TraceOptions", "TraceError", "StopTrace", "METHODS", "GUARANTEE_CELLS", "trace", "trace_plane",
+           "trace_workspace", "spatial_plane"]
 
 
 def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str = "maximal", phi=None,
-                    phi_range=None, **options):
-    """Trace the complete workspace of a model: maximal, or another class of Merlet's.
+                    phi_range=None, *, z=None, orientation=None, position=None, yaw=None, **options):
+    """Trace the complete workspace of a model: maximal, or another class of Merlet's; of a
+    spatial model, a slice or an orientation workspace.
 
     Parameters
     ----------
-    model : str, path or Manipulator
+    model : str, path, Manipulator or SpatialManipulator
         A model file or a loaded model.
     method : {"chord", "ray"}
     solver : {"lfopc", "ipopt"} or a Solver
     workspace : {"maximal", "constant", "inclusive", "total", "dextrous"}
-        The class (:mod:`casws.workspaces`).
+        The class (:mod:`casws.workspaces`) of a planar model.
     phi : float, optional
         The orientation of the constant class, radians in [-pi, pi].
     phi_range : (float, float), optional
         [MIN, MAX] of the inclusive and total classes, radians in [-pi, pi].
+    z, orientation : float, (roll, pitch, yaw), optional
+        A spatial model's slice z = Z of its constant-orientation workspace at the orientation
+        (radians, default (0, 0, 0)): points (x, y).
+    position, yaw : (x, y, z), float, optional
+        A spatial model's orientation workspace at the position and yaw (default 0): points
+        (roll, pitch), radians; the area in rad^2.
     **options
         Fields of :class:`TraceOptions` (``chord_length``, ``resolution``,
         ``time_limit``, ``cancel``, ``progress``, ``record``, ...).
@@ -134,13 +142,62 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str
     Raises
     ------
     ValueError
-        An unknown method, class or option, or orientation data that do not fit the class.
+        An unknown method, class or option, orientation data that do not fit the class, or
+        plane options that do not fit the model.
     """
     from ..model import Manipulator, load_model
-    if not isinstance(model, Manipulator):
+    if not isinstance(model, Manipulator) and not hasattr(model, "pairs"):
         model = load_model(model)
     try:
         opts = TraceOptions(**options)
     except TypeError as exc:
         raise ValueError(f"unknown trace option: {exc}") from None
-    return trace(model, method, solver, workspace, phi, phi_range, opts)
+    spatial = (z, orientation, position, yaw) != (None,) * 4
+    if isinstance(model, Manipulator):
+        if spatial:
+            raise ValueError(f"{model.name}: z, orientation, position and yaw are for spatial models; this one is "
+                             "planar")
+        return trace(model, method, solver, workspace, phi, phi_range, opts)
+    if workspace != "maximal" or phi is not None or phi_range is not None:
+        raise ValueError(f"{model.name}: a spatial model has no workspace classes over phi: trace a slice (z, "
+                         "orientation) or an orientation workspace (position, yaw)")
+    plane = spatial_plane(model, z=z, orientation=orientation, position=position, yaw=yaw)
+    ws = trace_plane(plane, method, solver, opts)
+    if plane.kind == "orientation" and plane.wraps and ws.loops:
+        ws.complete = False
+        ws.missing.append("the orientations reach the edge of the (roll, pitch) domain, roll = +-pi or pitch = "
+                          "+-pi/2, where the set continues beyond it: not traced")
+    return ws
+
+
+def spatial_plane(model, z=None, orientation=None, position=None, yaw=None):
+    """The :class:`casws.spatial.Plane` of a spatial model that ``trace_workspace``'s plane
+    options ask for: a slice (``z``, ``orientation``) or an orientation plane (``position``,
+    ``yaw``).
+
+    Raises
+    ------
+    ValueError
+        Neither or both kinds asked for, or values that are not finite numbers.
+    """
+    import math
+    from ..spatial import orientation_plane, slice_plane
+    if z is None and position is None:
+        raise ValueError(f"{model.name}: a spatial model is traced one plane at a time: give z (a slice) or "
+                         "position (an orientation workspace)")
+    if z is not None and (position is not None or yaw is not None):
+        raise ValueError("a slice (z, orientation) or an orientation workspace (position, yaw), not both")
+    if position is not None and orientation is not None:
+        raise ValueError("orientation is a slice's; an orientation workspace takes position and yaw")
+    values = [z] if z is not None else list(position) + [0.0 if yaw is None else yaw]
+    values += list(orientation or ()) if z is not None else []
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        raise ValueError(f"the plane's coordinates must be finite numbers, got {values}")
+    if z is not None:
+        o = (0.0, 0.0, 0.0) if orientation is None else tuple(orientation)
+        if len(o) != 3:
+            raise ValueError(f"orientation must be (roll, pitch, yaw), got {orientation!r}")
+        return slice_plane(model, z, o)
+    if len(position) != 3:
+        raise ValueError(f"position must be (x, y, z), got {position!r}")
+    return orientation_plane(model, position, 0.0 if yaw is None else yaw)

@@ -15,7 +15,7 @@ from itertools import combinations
 
 import numpy as np
 
-from ..problems import bifurcation_weights
+from ..labels import bifurcation_label
 from .pi_points import between, crossing_between, pi_between
 from .placement import on_boundary
 from ..geometry import unit
@@ -27,10 +27,7 @@ __all__ = ["insert_bifurcations", "label"]
 def label(model, active) -> str:
     """The (X1X2X3) label of 4.2.5: 0 at a minimum length, 1 at a maximum, - otherwise; the
     other active constraints follow by name (``(1-0)+kappa.min``)."""
-    legs = {f"{leg.name}.{side}" for leg in model.legs for side in ("min", "max")}
-    code = "(" + "".join("1" if f"{leg.name}.max" in active else "0" if f"{leg.name}.min" in active else "-"
-                         for leg in model.legs) + ")"
-    return code + "".join(f"+{n}" for n in sorted(active) if n not in legs)
+    return bifurcation_label(model.legs, active)
 
 
 def insert_bifurcations(ctx, pts, closed=True) -> list:
@@ -56,9 +53,8 @@ def insert_bifurcations(ctx, pts, closed=True) -> list:
 def _candidates(ctx, a, b):
     """(constraint names, collinear leg, envelope constraint) of every least squares to try
     between a and b."""
-    dof = 2 + (1 if ctx.has_w and not ctx.spec.fixed else 0)
+    dof = 2 + ctx.plane.n_free
     union = tuple(sorted(set(a.active) | set(b.active)))
-    legs = [leg.name for leg in ctx.model.legs]
     if len(union) >= dof:
         return [(c, None, None) for c in combinations(union, dof)]
     if len(union) == dof - 1 and dof == 3:
@@ -66,6 +62,7 @@ def _candidates(ctx, a, b):
         # one side of the corner: for a leg's limit, the leg collinear with P; for another
         # constraint (a joint limit, kappa), dg/dphi = 0.
         lone = [x[0] for x in (a.active, b.active) if len(x) == 1]
+        legs = [leg.name for leg in ctx.model.legs]
         out = []
         for c in dict.fromkeys(lone + list(union)):
             leg = c.split(".")[0]
@@ -84,7 +81,7 @@ def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
             continue
         # the mean orientation on the circle (a and b may lie either side of +-pi)
         wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
-        weights = bifurcation_weights(ctx.model, tuple(act), col, env, names)
+        weights = ctx.plane.bifurcation_weights(act, col, env, names)
         r = ctx.runner.solve(bp, ctx.x_of(bp, 0.5 * (a.u + b.u), wm), ctx.pack(bp, wm, **weights), "bifurcation")
         if not r.success or r.f > 1e-14:
             continue
@@ -96,11 +93,5 @@ def _corner(ctx, a: TracePoint, b: TracePoint, prev, nxt):
         d = float(np.hypot(*(pt.u - a.u)) + np.hypot(*(pt.u - b.u)))
         if best is None or d < best[0]:
             best = (d, TracePoint(u=pt.u, w=pt.w, active=tuple(act), s1=pt.s1, kind="bifurcation",
-                                  label=label(ctx.model, act)))
+                                  label=ctx.plane.label(act)))
     return None if best is None else best[1]
-    for act, col, env in _candidates(ctx, a, b):
-        if any(n not in names for n in act):
-            continue
-        # the mean orientation on the circle (a and b may lie either side of +-pi)
-        wm = None if a.w is None else a.w + 0.5 * math.remainder(b.w - a.w, 2 * math.pi)
-        weights = bifurcation_weights(ctx.model, tuple(act), col, env, names)

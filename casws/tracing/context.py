@@ -1,4 +1,4 @@
-"""The frozen context a trace passes to every step: model, class, membership, problems, runner."""
+"""The frozen context a trace passes to every step: the plane, the runner, the options, the state."""
 
 from __future__ import annotations
 
@@ -8,44 +8,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..membership import Membership
-from ..problems import bifurcation_family, chord_problem, nearest_problem, ray_problem
 from .options import TraceOptions
+from .planar import ClassSpec, Problems, planar_plane
 from .runner import Runner
 from .state import TraceLog, TracePoint
 
-__all__ = ["ClassSpec", "Problems", "TraceContext", "build"]
-
-
-@dataclass(frozen=True)
-class ClassSpec:
-    """A workspace class as the tracer sees it.
-
-    ``fixed``: the sub-problems are solved at a fixed orientation, a parameter
-    (PHI for the constant class, the worst orientation of the range at each
-    point for the total and dextrous classes); otherwise phi is a variable.
-    """
-
-    workspace: str = "maximal"
-    phi: float | None = None
-    phi_range: tuple | None = None
-    fixed: bool = False
-
-
-@dataclass(frozen=True)
-class Problems:
-    """The NLPs of a trace, each built once (:mod:`casws.problems`)."""
-
-    chord: object
-    ray: object
-    nearest: object
-    bifurcation: object
-
-    @staticmethod
-    def of(model, fixed):
-        return Problems(chord=chord_problem(model, fixed_w=fixed), ray=ray_problem(model, fixed_w=fixed),
-                        nearest=nearest_problem(model, fixed_w=fixed),
-                        bifurcation=bifurcation_family(model, fixed_w=fixed))
+__all__ = ["ClassSpec", "Problems", "TraceContext", "build", "build_plane"]
 
 
 @dataclass(frozen=True)
@@ -55,13 +23,9 @@ class TraceContext:
 
     Attributes
     ----------
-    model : Manipulator
-        The model whose sub-problems are solved (the inclusive class: its
-        orientation limits narrowed to the range).
-    spec : ClassSpec
-    membership : Membership
-        Exact membership in the class.
-    problems : Problems
+    plane : PlanarPlane or casws.spatial.Plane
+        What is traced (:mod:`.planar`'s protocol): its membership, problems, scale; ``model``,
+        ``spec``, ``membership`` and ``problems`` are its.
     runner : Runner
     options : TraceOptions
     method : str
@@ -74,10 +38,7 @@ class TraceContext:
         Where the boundary faces itself closer than a chord (the steps there are shorter).
     """
 
-    model: object
-    spec: ClassSpec
-    membership: Membership
-    problems: Problems
+    plane: object
     runner: Runner
     options: TraceOptions
     method: str
@@ -86,15 +47,36 @@ class TraceContext:
     classification: object = None
     widths: object = None
 
+    # ------------------------------------------------- the plane's parts
+    @property
+    def model(self):
+        """The model whose sub-problems are solved."""
+        return self.plane.model
+
+    @property
+    def spec(self) -> ClassSpec:
+        return self.plane.spec
+
+    @property
+    def membership(self):
+        """Exact membership in the plane (``member(X, Y, slack)``)."""
+        return self.plane.membership
+
+    @property
+    def problems(self):
+        return self.plane.problems
+
     # ------------------------------------------------------------- sizes
     @property
     def L(self) -> float:
-        """The length scale of section 4.2.8."""
-        return self.model.length_scale
+        """The unit of the traced coordinates: the length scale of section 4.2.8 (the plane's
+        ``scale``; an angle scale for orientations)."""
+        return self.plane.scale
 
     @property
     def has_w(self) -> bool:
-        return self.model.has_w
+        """A hidden coordinate (phi) that the NLPs solve for or take per point."""
+        return self.plane.has_w
 
     @property
     def eps(self) -> float:
@@ -151,37 +133,23 @@ class TraceContext:
             w = float(problem.decode_w(r.x)[0])
             if self.model.orientation is None:
                 w = math.remainder(w, 2 * math.pi)        # unlimited phi is periodic (2.3)
-        names = self.model.constraint_names
-        return TracePoint(u=np.asarray(u, float), w=w, active=tuple(n for n in r.active if n in names),
+        return TracePoint(u=np.asarray(u, float), w=w, active=self.plane.active_of(r.active),
                           s1=np.asarray(s1, float), kind=kind)
 
     def active_at(self, u, w, tol=1e-6) -> tuple:
         """The constraints whose scaled margin at (u, phi) is within ``tol`` (for points that
         no sub-problem placed)."""
-        ms = self.membership.margins(u[0], u[1], 0.0 if w is None else w)
-        scale = [self.L if un == "length" else 1.0 for un in self.model.constraint_units]
-        out = tuple(n for n, m, s in zip(self.model.constraint_names, ms, scale) if abs(float(m)) / s <= tol)
-        if self.spec.fixed:
-            out = tuple(n for n in out if not n.startswith("phi."))
-        return out
+        return self.plane.active_at(u, w, tol)
 
 
 def build(model, method, solver, workspace, phi, phi_range, options: TraceOptions) -> TraceContext:
-    """The context of a trace of a class of a model (its membership, problems and runner)."""
-    from ..workspaces import check_spec, inclusive_model
-    # (a model without an orientation coordinate has one configuration per working point: its
-    # membership in every class is the maximal one's, class_window)
-    workspace, phi, phi_range = check_spec(workspace, phi, phi_range)
-    nlp_model = model
-    if workspace == "inclusive" and inclusive_model(model, phi_range) is not None:
-        # the maximal workspace of the model with its orientation limits narrowed to the range
-        nlp_model = inclusive_model(model, phi_range)
-        membership = Membership(nlp_model, "maximal")
-    else:
-        membership = Membership(model, workspace, phi, phi_range)
-    fixed = workspace in ("constant", "total", "dextrous") and model.has_w
-    spec = ClassSpec(workspace, phi, phi_range, fixed)
-    runner = Runner(solver, options)
-    l = float(options.chord_length) if options.chord_length else model.length_scale / 20.0   # (4.2.4)
-    return TraceContext(model=nlp_model, spec=spec, membership=membership, problems=Problems.of(nlp_model, fixed),
-                        runner=runner, options=options, method=method, chord=l, log=TraceLog())
+    """The context of a trace of a class of a planar model (its plane, :func:`.planar.planar_plane`)."""
+    return build_plane(planar_plane(model, workspace, phi, phi_range), method, solver, options)
+
+
+def build_plane(plane, method, solver, options: TraceOptions) -> TraceContext:
+    """The context of a trace of a plane: its runner and the chord length (the option, else the
+    plane's scale / 20, (4.2.4))."""
+    l = float(options.chord_length) if options.chord_length else plane.scale / 20.0
+    return TraceContext(plane=plane, runner=Runner(solver, options), options=options, method=method, chord=l,
+                        log=TraceLog())

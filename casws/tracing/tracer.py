@@ -8,13 +8,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..grid import default_bbox
-from ..workspaces import dextrous_empty, orientation_record
 from .checks import crossings, lattice_mismatches, segments_off_band
 from .chord import ChordFollower
 from .classify import classify
 from .components import components, near_contacts, stray_voids
-from .context import build
+from .context import build, build_plane
 from .loops import trace_loops, unexplained_verdict
 from .options import GUARANTEE_CELLS, METHODS, StopTrace, TraceOptions
 from .pockets import open_messages
@@ -24,7 +22,7 @@ from .repair import merge_slits, repair
 from .thin import follow_thin
 from .widths import FRACTION, kappa_widths
 
-__all__ = ["trace", "build", "default_chord", "GUARANTEE_CELLS"]
+__all__ = ["trace", "trace_plane", "build", "default_chord", "GUARANTEE_CELLS"]
 
 FOLLOWERS = {"chord": ChordFollower, "ray": RayFollower}
 
@@ -50,32 +48,42 @@ def default_chord(ctx, cls):
 
 def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, phi_range=None,
           options: TraceOptions | None = None):
-    """Trace a workspace class of a model (see :func:`casws.tracing.trace_workspace`)."""
+    """Trace a workspace class of a planar model (see :func:`casws.tracing.trace_workspace`)."""
     options = options or TraceOptions()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
     t0 = time.perf_counter()
-    ctx = build(model, method, solver, workspace, phi, phi_range, options)
+    return _trace(build(model, method, solver, workspace, phi, phi_range, options), t0)
+
+
+def trace_plane(plane, method="chord", solver="lfopc", options: TraceOptions | None = None):
+    """Trace a plane (:mod:`.planar`'s protocol: a planar class, or a spatial slice or
+    orientation plane, :func:`casws.spatial.slice_plane`)."""
+    options = options or TraceOptions()
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    t0 = time.perf_counter()
+    return _trace(build_plane(plane, method, solver, options), t0)
+
+
+def _trace(ctx, t0):
+    """Classify the context's plane, trace its loops, check and assemble (module docstring)."""
     ctx.runner.t0 = t0
-    spec = ctx.spec
-    orient = orientation_record(spec.workspace, spec.phi, spec.phi_range)
-    if ctx.membership.quantifier == "none":
-        return _result(ctx, model, [], orient, t0, empty="the class's orientations lie outside the orientation "
-                                                           "limits (2.3)")
-    proof = dextrous_empty(model) if spec.workspace == "dextrous" else None
+    options = ctx.options
+    proof = ctx.plane.empty_proof()
     if proof is not None:
-        return _result(ctx, model, [], orient, t0, empty=proof)
+        return _result(ctx, [], t0, empty=proof)
     try:
-        box = default_bbox(model)
-    except ValueError:
-        return _result(ctx, model, [], orient, t0, empty="the legs' reaches do not intersect")
+        box = ctx.plane.bbox()
+    except ValueError as exc:
+        return _result(ctx, [], t0, empty=str(exc))
     cls = classify(ctx.membership, box, resolution=options.resolution, budget=options.budget)
     chord = default_chord(ctx, cls)
     ctx = replace(ctx, classification=cls, chord=chord, widths=kappa_widths(cls, ctx.membership, chord / FRACTION))
     ctx.progress(f"classified: {len(cls.status)} cells, {cls.evaluations} membership tests, h = {cls.h:.4g}")
     if cls.empty:
-        return _result(ctx, model, [], orient, t0, empty="every cell of the legs' reach is certified outside")
-    follower = FOLLOWERS[method]()
+        return _result(ctx, [], t0, empty="every cell of the legs' reach is certified outside")
+    follower = FOLLOWERS[ctx.method]()
     loops, far, stopped, limitations, cr = [], [], None, [], None
     try:
         loops, cr = trace_loops(ctx, follower, loops)
@@ -118,7 +126,7 @@ def trace(model, method="chord", solver="lfopc", workspace="maximal", phi=None, 
         ctx.log.add(msg)
     if cr is not None and not stopped:
         limitations += near_contacts(cr, loops)
-    ws = _result(ctx, model, loops, orient, t0, contacts=contacts, stopped=stopped)
+    ws = _result(ctx, loops, t0, contacts=contacts, stopped=stopped)
     ws.limitations = list(dict.fromkeys(limitations))
     return ws
 
@@ -154,25 +162,26 @@ def _final_checks(ctx, cls, loops, n_far):
     return undecided
 
 
-def _result(ctx, model, loops, orient, t0, empty=None, contacts=(), stopped=None):
-    """The :class:`~casws.result.Workspace` of a trace."""
+def _result(ctx, loops, t0, empty=None, contacts=(), stopped=None):
+    """The :class:`~casws.result.Workspace` of a trace: its points' fields from the plane
+    (``point_records``), the plane's metadata."""
     from ..result import BoundaryPoint, Loop, Workspace
+    plane = ctx.plane
     out = []
     for lp in loops:
-        xy = lp.xy
-        phis = np.array([0.0 if p.w is None else p.w for p in lp.points])
-        legs = _leg_lengths(model, xy, phis) if len(xy) else np.zeros((0, len(model.legs)))
-        pts = [BoundaryPoint(x=float(p.u[0]), y=float(p.u[1]), phi=None if p.w is None else float(p.w),
-                             legs=[float(v) for v in legs[k]], active=list(p.active), bifurcation=p.bif,
-                             label=p.label if p.bif else None, pi_point=p.pi)
-               for k, p in enumerate(lp.points)]
+        recs = plane.point_records(lp.xy, [p.w for p in lp.points])
+        pts = [BoundaryPoint(x=float(p.u[0]), y=float(p.u[1]), phi=rec["phi"], legs=rec["legs"],
+                             active=list(p.active), bifurcation=p.bif, label=p.label if p.bif else None, pi_point=p.pi)
+               for p, rec in zip(lp.points, recs)]
         out.append(Loop(component=int(lp.component), kind=lp.kind, closed=bool(lp.closed), points=pts))
     cls = ctx.classification
     missing = ctx.log.unique()
-    ws = Workspace(model=model.name, method=ctx.method, solver=ctx.runner.name, loops=out, workspace=ctx.spec.workspace,
-                   orientation=orient, base=dict(model.base), manipulator=model,
+    model = plane.source_model
+    ws = Workspace(model=model.name, method=ctx.method, solver=ctx.runner.name, loops=out, workspace=plane.workspace,
+                   orientation=plane.orientation_record, base=plane.markers, manipulator=model,
                    radiating_points=[tuple(map(float, lp.origin)) for lp in loops if lp.origin is not None],
-                   options={"chord_length": ctx.chord, "resolution": ctx.options.resolution})
+                   options={"chord_length": ctx.chord, "resolution": ctx.options.resolution},
+                   slice=plane.slice_record, coords=tuple(plane.coords), units=tuple(plane.units))
     ws.complete = not missing and all(lp.closed for lp in out) and stopped is None
     ws.missing = missing
     stats = {"subproblems": ctx.runner.n_sub, "failed": ctx.runner.n_fail, "seconds": time.perf_counter() - t0,
@@ -190,14 +199,3 @@ def _result(ctx, model, loops, orient, t0, empty=None, contacts=(), stopped=None
         stats["stopped"] = stopped.reason
     ws.stats = stats
     return ws
-
-
-
-def _leg_lengths(model, xy, phi):
-    """Leg lengths (n, legs) at the poses, (4.15)/(3.6)."""
-    c, s = np.cos(phi), np.sin(phi)
-    out = []
-    for leg in model.legs:
-        (px, py), (bx, by) = leg.platform_xy, leg.base_xy
-        out.append(np.hypot(xy[:, 0] + c * px - s * py - bx, xy[:, 1] + s * px + c * py - by))
-    return np.column_stack(out)
