@@ -47,8 +47,15 @@ def test_orientation_plane_attributes(hexapod):
     assert p.scale == hexapod.angle_scale == 1.0          # min(1, L / 125 mm)
     box = p.bbox()
     assert -1 < box[0] < box[1] < 1 and -1 < box[2] < box[3] < 1 and p.wraps is False   # the legs bound it
-    # at z = 1000 they do not: orientations with roll near +-pi (the platform upside down) are reachable
-    assert orientation_plane(hexapod, (10.0, 20.0, 1000.0), 0.25).wraps is True
+    # at z = 1000 they do not: orientations with roll near +-pi (the platform upside down) are
+    # reachable; the window of the torus is cut where no member lies, so that they lie whole in it
+    p = orientation_plane(hexapod, (10.0, 20.0, 1000.0), 0.25)
+    win, box = p.membership.outer_box(), p.bbox(0.0)
+    assert p.wraps is False and win[1] - win[0] == pytest.approx(2 * math.pi) == win[3] - win[2]
+    assert win[0] < box[0] < box[1] < win[1] and win[2] < box[2] < box[3] < win[3] and box[1] > 3.0
+    t = np.linspace(win[2], win[3], 101)
+    X, Y = np.meshgrid(np.linspace(win[0], win[1], 101), t)
+    assert not p.member(win[0], t).any() and p.member(X, Y)[np.abs(X) > 2.5].any()   # the platform upside down
 
 
 def test_record_by_hand(hexapod):

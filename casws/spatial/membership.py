@@ -277,20 +277,30 @@ class SliceMembership(_PlaneMembership):
 class OrientationMembership(_PlaneMembership):
     """The orientations (roll, pitch) at the position (x, y, z) and yaw: points (roll, pitch).
 
-    The plane's domain is the principal range of the angles, roll in [-pi, pi] and pitch in
-    [-pi/2, pi/2] (where R = Rz(yaw) Ry(pitch) Rx(roll) gives each rotation with this yaw
-    once, except at pitch = +-pi/2), cut to the model's roll and pitch limits:
-    :meth:`outer_box`.  Membership itself is defined at every (roll, pitch) (2 pi periodic).
+    With the yaw fixed, R = Rz(yaw) Ry(pitch) Rx(roll) gives a distinct rotation for every
+    (roll, pitch) of the torus [-pi, pi)^2 (``(roll + pi, pi - pitch)`` is the same rotation
+    only with yaw + pi), and membership is 2 pi periodic in both angles.  The plane's domain
+    (:meth:`outer_box`) is a window of the torus, 2 pi wide in an angle without limits, cut
+    where the set certainly has no member (:meth:`window`), so that its members form a
+    bounded planar set; an angle with limits keeps its limits.  Where no such cut exists
+    (the members wrap round the torus), :attr:`wrapped` says so.
+
+    Parameters
+    ----------
+    window : (roll_lo, roll_hi, pitch_lo, pitch_hi), optional
+        The domain; default the cut of :meth:`window`.
     """
 
     coords = ("roll", "pitch")
 
-    def __init__(self, model, position, yaw=0.0, tol=TOL):
+    def __init__(self, model, position, yaw=0.0, tol=TOL, window=None):
         super().__init__(model, tol)
         self.position = tuple(float(c) for c in position)
         self.yaw = float(yaw)
         diff = lambda i, j: math.sqrt(sum((a - b) ** 2 for a, b in zip(self.geo.platform[i], self.geo.platform[j])))  # noqa: E731
         self.pair_arm = np.array([max(self.pn[i], self.pn[j], diff(i, j)) for i, j in model.pairs])
+        self._window = None if window is None else tuple(float(v) for v in window)
+        self.wrapped = ()
 
     def poses(self, X, Y):
         full = lambda v: np.full(np.shape(X), v)                           # noqa: E731
@@ -308,14 +318,75 @@ class OrientationMembership(_PlaneMembership):
     def angle_reach(self, r):
         return {a: (float(r) if a in ("roll", "pitch") else 0.0) for a in self.model.orientation}
 
+    def window(self, n=64) -> tuple:
+        """The domain ``(roll_lo, roll_hi, pitch_lo, pitch_hi)``: per angle, its limits, or a
+        window of the circle 2 pi wide whose ends lie on a line of the torus that holds no
+        member for certain, the line nearest +-pi (so the window holds 0).
+
+        On an n x n grid of cells over the torus (the limited angles over their limits), a cell
+        whose centre fails the test widened by its half-diagonal holds no member (the slack
+        certificate); a column of such cells is a free band of roll.  The cut is the centre line
+        of the widest run of free columns (round the circle; of equal runs, the one nearest
+        +-pi), so that the members keep at least half a cell from the window's edges.  An angle
+        with no free band is listed in :attr:`wrapped` and keeps [-pi, pi].
+        """
+        if self._window is not None:
+            return self._window
+        lim = [self.model.orientation.get(a, (-math.pi, math.pi)) for a in ("roll", "pitch")]
+        (r0, r1), (p0, p1) = lim
+        hx, hy = (r1 - r0) / n, (p1 - p0) / n
+        X, Y = np.meshgrid(r0 + hx * (np.arange(n) + 0.5), p0 + hy * (np.arange(n) + 0.5), indexing="ij")
+        keep = self.member(X, Y, slack=0.5 * math.hypot(hx, hy))
+        out, wrapped = [], []
+        for k, (name, (lo, hi), h) in enumerate(zip(("roll", "pitch"), lim, (hx, hy))):
+            if name in self.model.orientation and hi - lo < 2 * math.pi - 1e-12:
+                out += [lo, hi]
+                continue
+            busy = keep.any(axis=1 - k)
+            if not busy.any() or busy.all():
+                out += [-math.pi, math.pi]
+                wrapped += [name] if busy.all() else []
+                continue
+            cut = float(lo + h * _widest_gap(busy))
+            out += [cut - 2 * math.pi, cut] if cut > 0 else [cut, cut + 2 * math.pi]
+        self._window, self.wrapped = tuple(out), tuple(wrapped)
+        return self._window
+
+    def default_bbox(self, margin=0.02, n=64):
+        """As :meth:`_PlaneMembership.default_bbox`, cut to the window (beyond it lie the members'
+        copies 2 pi away)."""
+        box = super().default_bbox(margin, n)
+        win = self.outer_box()
+        return (max(box[0], win[0]), min(box[1], win[1]), max(box[2], win[2]), min(box[3], win[3]))
+
     def outer_box(self):
-        """The domain (class docstring) cut to the roll and pitch limits.  Every member of the
-        domain lies in it; a member on its edge (``Plane.wraps``) continues beyond it."""
-        box = [-math.pi, math.pi, -0.5 * math.pi, 0.5 * math.pi]
-        for k, a in enumerate(("roll", "pitch")):
-            if a in self.model.orientation:
-                lo, hi = self.model.orientation[a]
-                box[2 * k], box[2 * k + 1] = max(box[2 * k], lo), min(box[2 * k + 1], hi)
+        """The domain (class docstring).  Every member of the window lies in it, and every member
+        of the torus has a copy (its angles shifted by multiples of 2 pi) in it, unless the
+        members wrap round (:attr:`wrapped`)."""
+        box = list(self.window())
         if box[0] >= box[1] or box[2] >= box[3]:
             raise ValueError(f"{self.model.name}: the roll and pitch limits leave no orientation in the plane")
         return tuple(box)
+
+
+def _widest_gap(busy) -> float:
+    """The centre (in cells from the start) of the widest run of False in the cyclic mask
+    ``busy`` (some True, some False); of equal runs, the one whose centre is nearest an end."""
+    n = len(busy)
+    start = int(np.argmax(busy))                       # a busy cell: the runs do not wrap past it
+    rolled = np.roll(busy, -start)
+    best = None
+    k = 0
+    while k < n:
+        if rolled[k]:
+            k += 1
+            continue
+        j = k
+        while j < n and not rolled[j]:
+            j += 1
+        centre = (start + 0.5 * (k + j)) % n
+        key = (j - k, abs(centre - 0.5 * n))
+        if best is None or key > best[0]:
+            best = (key, centre)
+        k = j
+    return best[1]

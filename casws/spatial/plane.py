@@ -24,6 +24,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..labels import bifurcation_label
 import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 from .manipulator import joint_positions, row_constraint
 from .membership import OrientationMembership, SliceMembership, certified_box
@@ -77,6 +78,43 @@ class Plane:
     clear_scale: tuple = ()
     n_free: int = field(default=0)
 
+    #: No hidden coordinate: a point of the plane is a whole pose (the tracer's ``has_w`` False).
+    has_w = False
+
+    # ------------------------------------------------ what the tracer reads
+    @property
+    def source_model(self):
+        """The model traced (as :class:`casws.tracing.planar.PlanarPlane`'s)."""
+        return self.model
+
+    @property
+    def spec(self):
+        """The tracer's class spec: no orientation of its own, none fixed per point."""
+        return _Spec(self.kind)
+
+    @property
+    def workspace(self) -> str:
+        """The result's ``workspace``: ``"slice"`` or ``"orientation"``."""
+        return self.kind
+
+    orientation_record = None
+
+    @property
+    def slice_record(self) -> dict:
+        """The result's ``slice``: ``{"z", "orientation": [r, p, y]}`` or ``{"position", "yaw"}``."""
+        f = self.fixed
+        if self.kind == "slice":
+            return {"z": f["z"], "orientation": list(f["orientation"])}
+        return {"position": list(f["position"]), "yaw": f["yaw"]}
+
+    @property
+    def markers(self) -> dict:
+        """The figure's markers in the plane's coordinates: a slice's base joints projected on
+        it; none in the orientation plane."""
+        if self.kind != "slice":
+            return {}
+        return {name: (float(b[0]), float(b[1])) for name, b in self.model.base.items()}
+
     # --------------------------------------------------------- constraints
     @property
     def constraint_names(self) -> tuple:
@@ -112,16 +150,37 @@ class Plane:
 
     @cached_property
     def wraps(self) -> bool:
-        """Members may reach an edge of the orientation plane's domain (roll = +-pi or
-        pitch = +-pi/2 where no limit cuts it): the set then continues beyond the domain, and a
-        trace of the domain would be cut there."""
+        """The orientation plane's members wrap round the torus of (roll, pitch) in an angle
+        without limits: no line of that angle is certainly free of members
+        (:meth:`OrientationMembership.window`), so the set is no bounded planar region of any
+        window, and a trace of the window is cut at its edges."""
         if self.kind != "orientation":
             return False
-        outer = self.membership.outer_box()
-        box = certified_box(self.membership, outer)
-        ends = (-math.pi, math.pi, -0.5 * math.pi, 0.5 * math.pi)
-        return box is not None and any(math.isclose(box[k], ends[k], abs_tol=1e-12) and outer[k] == ends[k]
-                                       for k in range(4))
+        self.membership.outer_box()
+        return bool(self.membership.wrapped)
+
+    def active_at(self, u, w=None, tol=ACTIVE_TOL) -> tuple:
+        """The constraints whose margin at u is within ``tol`` (lengths over L, angles in
+        radians); ``w`` is ignored (no hidden coordinate)."""
+        ms = self.margins(u[0], u[1])
+        L = self.model.length_scale
+        return tuple(n for n, m, un in zip(self.constraint_names, ms, self.constraint_units)
+                     if abs(float(m)) / (L if un == "length" else 1.0) <= tol)
+
+    def label(self, active) -> str:
+        """The (X1X2...) label of a bifurcation point, other constraints by name."""
+        return bifurcation_label(self.model.legs, active)
+
+    def bifurcation_weights(self, active, collinear=None, envelope=None, names=None) -> dict:
+        """The parameters of the bifurcation family for one active set (no collinearity or
+        envelope conditions: there is no free hidden coordinate)."""
+        names = tuple(self.problems.bifurcation.meta["names"] if names is None else names)
+        return {"active": np.array([1.0 if n in active else 0.0 for n in names])}
+
+    def point_records(self, xy, ws) -> list:
+        """Per point (rows of ``xy``): ``{"phi": None, "legs": [lengths in the model's order]}``."""
+        return [{"phi": None, "legs": list(self.record(u, active=())["legs"].values())}
+                for u in np.asarray(xy, float).reshape(-1, 2)]
 
     def active_of(self, rows) -> tuple:
         """The constraints of the NLP rows ``rows`` (a solution's active set): the rows
@@ -144,12 +203,20 @@ class Plane:
         pose = self.pose(u)
         legs = self.model.legs_at(*pose)
         if active is None:
-            L = self.model.length_scale
-            ms = self.margins(u[0], u[1])
-            active = tuple(n for n, m, un in zip(self.constraint_names, ms, self.constraint_units)
-                           if abs(float(m)) / (L if un == "length" else 1.0) <= ACTIVE_TOL)
+            active = self.active_at(u)
         return {self.coords[0]: float(u[0]), self.coords[1]: float(u[1]),
                 "legs": {leg.name: float(v) for leg, v in zip(self.model.legs, legs)}, "active": list(active)}
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """The fields of :class:`casws.tracing.planar.ClassSpec` that a plane without a hidden
+    coordinate has."""
+
+    workspace: str
+    phi: None = None
+    phi_range: None = None
+    fixed: bool = False
 
 
 def interfering_pairs(membership, box, n=64) -> tuple:
@@ -198,7 +265,7 @@ def _without_pairs(membership):
     bare = dataclasses.replace(membership.model, leg_diameter=None)
     if isinstance(membership, SliceMembership):
         return SliceMembership(bare, membership.z, membership.orientation, membership.tol)
-    return OrientationMembership(bare, membership.position, membership.yaw, membership.tol)
+    return OrientationMembership(bare, membership.position, membership.yaw, membership.tol, membership.window())
 
 
 def _plane(kind, model, membership, fixed, fixed_values, coords, units, scale) -> Plane:
@@ -206,8 +273,10 @@ def _plane(kind, model, membership, fixed, fixed_values, coords, units, scale) -
         pairs, scales = interfering_pairs(membership, membership.default_bbox())
     except ValueError:                   # an empty plane (empty_proof says why): no pair matters
         pairs, scales = (), ()
+    window = membership.outer_box() if kind == "orientation" else None
     return Plane(kind=kind, model=model, coords=coords, units=units, fixed=fixed, fixed_values=tuple(fixed_values),
-                 membership=membership, problems=plane_problems(model, kind, fixed_values, pairs, scales), scale=scale,
+                 membership=membership, problems=plane_problems(model, kind, fixed_values, pairs, scales, window=window),
+                 scale=scale,
                  pairs=pairs, clear_scale=scales)
 
 

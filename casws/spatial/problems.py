@@ -15,9 +15,13 @@ the same rows ``ray.line``, ``ray.forward``, ``chord.circle``, followed by
 
 ``phi_sign`` has no effect: no pose coordinate is left to the NLP (it stays for the layout).
 Decision variables ``x = u / S`` (S = L for a slice, A for the orientation plane,
-:attr:`~casws.spatial.manipulator.SpatialManipulator.angle_scale`), bounded in the
-orientation plane to its domain (roll in [-pi, pi], pitch in [-pi/2, pi/2]); length rows
-are divided by L, angle rows are in radians.
+:attr:`~casws.spatial.manipulator.SpatialManipulator.angle_scale`); length rows are divided
+by L, angle rows are in radians.  The orientation plane's problems (not the bifurcation
+family) also keep u in the plane's window of the torus (parameter ``window`` (4), roll_lo,
+roll_hi, pitch_lo, pitch_hi; rows ``window.roll.min`` and so on, never active at a member:
+the window's edges hold none), so that a ray does not run on to a copy of the set 2 pi
+away (membership is periodic); a parameter, not a bound, so that every window shares one
+kernel.
 
 Leg interference: the exact segment distance
 --------------------------------------------
@@ -75,7 +79,8 @@ __all__ = ["SpatialProblem", "SpatialProblems", "ray_problem", "chord_problem", 
 
 TWO_PI = 2.0 * math.pi
 KINDS = ("slice", "orientation")
-#: The orientation plane's domain, roll and pitch (membership's OrientationMembership).
+#: The principal range of roll and pitch (the orientation plane's domain is a window of the
+#: torus, :class:`casws.spatial.membership.OrientationMembership`; the NLPs have no bounds).
 DOMAIN = ((-math.pi, math.pi), (-0.5 * math.pi, 0.5 * math.pi))
 #: Weight of the separating planes' regularization (``interference="plane"``), NLP units.
 REG = 1e3
@@ -146,6 +151,7 @@ class _Vars:
     fixed: object
     cscale: object
     S: object
+    window: object
 
 
 def _vars(model, kind, pairs, interference):
@@ -158,7 +164,18 @@ def _vars(model, kind, pairs, interference):
     pose = pose_of(kind, [u[0], u[1]], [fixed[k] for k in range(4)])
     planes = tuple(((z[2 + 4 * k], z[3 + 4 * k], z[4 + 4 * k]), geo.L * z[5 + 4 * k]) for k in range(nsep // 4))
     cscale = ca.SX.sym("clear_scale", len(pairs) if interference == "distance" else 0)
-    return _Vars(z, u, pose, planes, fixed, cscale, S)
+    window = ca.SX.sym("window", 4 if kind == "orientation" else 0)
+    return _Vars(z, u, pose, planes, fixed, cscale, S, window)
+
+
+def _window_part(kind, v):
+    """The rows that keep u in the window (orientation plane), as parts of :func:`_problem`."""
+    if kind != "orientation":
+        return []
+    w, u = v.window, v.u
+    g = ca.vertcat(u[0] - w[0], w[1] - u[0], u[1] - w[2], w[3] - u[1]) / v.S
+    names = ("window.roll.min", "window.roll.max", "window.pitch.min", "window.pitch.max")
+    return [(g, names, [0.0] * 4, [np.inf] * 4, [1.0] * 4)]
 
 
 def _angles(kind):
@@ -190,20 +207,24 @@ def _problem(model, kind, v, p, f, parts, pindex, pdefault, pairs, interference,
     """Assemble a SpatialProblem from (expr, names, lbg, ubg, gscale) parts; p gets ``fixed``,
     ``clear_scale`` and ``design``."""
     _, sym = _design(model)
-    n, m = p.numel(), v.cscale.numel()
-    p = ca.vertcat(p, v.fixed, v.cscale, sym)
+    n, m, k = p.numel(), v.cscale.numel(), v.window.numel()
+    p = ca.vertcat(p, v.fixed, v.cscale, sym, v.window)
     pindex = {**pindex, "fixed": slice(n, n + 4), "clear_scale": slice(n + 4, n + 4 + m),
               "design": slice(n + 4 + m, n + 4 + m + sym.numel())}
+    end = n + 4 + m + sym.numel()
     pdefault = {**pdefault, "design": design_vector(model), "clear_scale": np.ones(m)}
+    if k:
+        pindex["window"] = slice(end, end + k)
+        pdefault["window"] = np.array([lo for lim in DOMAIN for lo in lim])
     exprs, names, lbg, ubg, gscale = zip(*parts) if parts else ((),) * 5
     flat = lambda cols: [x for col in cols for x in col]                     # noqa: E731
     index = {"u": slice(0, 2)}
     if v.planes:
         index["sep"] = slice(2, 2 + 4 * len(v.planes))
     scale = model.length_scale if kind == "slice" else model.angle_scale
+    # no bounds on the angles: membership is periodic, and the tracer accepts a solution only
+    # within its exact bracket (an equivalent point 2 pi away is refused there)
     lbx, ubx = np.full(v.z.numel(), -np.inf), np.full(v.z.numel(), np.inf)
-    if kind == "orientation":
-        lbx[:2], ubx[:2] = [lo / scale for lo, _ in DOMAIN], [hi / scale for _, hi in DOMAIN]
     return SpatialProblem(kind=meta.pop("problem"), nlp={"x": v.z, "p": p, "f": f, "g": ca.vertcat(*exprs)},
                           lbg=np.array(flat(lbg)), ubg=np.array(flat(ubg)), names=tuple(flat(names)), index=index,
                           pindex=pindex, lbx=lbx, ubx=ubx, scale=scale, gscale=np.array(flat(gscale)),
@@ -226,7 +247,8 @@ def ray_problem(model, kind: str, pairs: tuple = (), interference: str = "distan
     part, reg = _constraint_part(model, kind, v, pairs, interference)
     line = d[0] * s[1] - d[1] * s[0]
     sc = model.length_scale if kind == "slice" else model.angle_scale
-    parts = [part, (ca.vertcat(line, reach), ("ray.line", "ray.forward"), [0.0, 0.0], [0.0, np.inf], [sc, sc])]
+    parts = [part, (ca.vertcat(line, reach), ("ray.line", "ray.forward"), [0.0, 0.0], [0.0, np.inf], [sc, sc]),
+             *_window_part(kind, v)]
     pindex = {"u0": slice(0, 2), "s": slice(2, 4), "sense": slice(4, 5), "phi_sign": slice(5, 6)}
     return _problem(model, kind, v, p, -sense * reach + reg, parts, pindex, {"sense": 1.0, "phi_sign": 0.0},
                     pairs, interference, {"problem": "ray"})
@@ -249,7 +271,7 @@ def chord_problem(model, kind: str, pairs: tuple = (), interference: str = "dist
     part, reg = _constraint_part(model, kind, v, pairs, interference)
     circle = (ca.sumsqr(d) - lam ** 2) / (2 * lam)
     sc = model.length_scale if kind == "slice" else model.angle_scale
-    parts = [part, (circle, ("chord.circle",), [0.0], [0.0], [sc])]
+    parts = [part, (circle, ("chord.circle",), [0.0], [0.0], [sc]), *_window_part(kind, v)]
     pindex = {"ub": slice(0, 2), "s1": slice(2, 4), "l": slice(4, 5), "direction": slice(5, 6),
               "phi_sign": slice(6, 7)}
     return _problem(model, kind, v, p, omega_weight * omega + reg, parts, pindex, {"direction": 1.0, "phi_sign": 0.0},
@@ -263,7 +285,8 @@ def nearest_problem(model, kind: str, pairs: tuple = (), interference: str = "di
     v = _vars(model, kind, pairs, interference)
     p = ca.SX.sym("p", 2)
     part, reg = _constraint_part(model, kind, v, pairs, interference)
-    return _problem(model, kind, v, p, ca.sumsqr((v.u - p) / v.S) + reg, [part], {"ut": slice(0, 2)}, {},
+    return _problem(model, kind, v, p, ca.sumsqr((v.u - p) / v.S) + reg, [part, *_window_part(kind, v)],
+                    {"ut": slice(0, 2)}, {},
                     pairs, interference, {"problem": "nearest"})
 
 
@@ -281,7 +304,8 @@ def bifurcation_family(model, kind: str, pairs: tuple = ()) -> SpatialProblem:
                     {"problem": "bifurcation", "family": True, "names": tuple(names)})
 
 
-def plane_problems(model, kind, fixed, pairs=None, clear_scale=None, interference="distance") -> SpatialProblems:
+def plane_problems(model, kind, fixed, pairs=None, clear_scale=None, interference="distance",
+                   window=None) -> SpatialProblems:
     """The problems of one plane: the structure's problems (built once) with the plane's
     ``fixed`` values and ``clear_scale`` (one per pair, default 1) as their defaults.
 
@@ -289,6 +313,8 @@ def plane_problems(model, kind, fixed, pairs=None, clear_scale=None, interferenc
     ----------
     pairs : tuple, optional
         The interference pairs that can matter in the plane (default: every pair).
+    window : (roll_lo, roll_hi, pitch_lo, pitch_hi), optional
+        The orientation plane's window (default the principal range, :data:`DOMAIN`).
     interference : {"distance", "plane"}
         The interference rows (module docstring); with ``"plane"``,
         :meth:`SpatialProblem.encode` starts each separating plane halfway between the
@@ -301,6 +327,8 @@ def plane_problems(model, kind, fixed, pairs=None, clear_scale=None, interferenc
 
     def bind(problem):
         pd = {**problem.pdefault, "fixed": fixed}
+        if window is not None and "window" in problem.pindex:
+            pd["window"] = np.asarray(window, float).reshape(4)
         gs = problem.gscale.copy()
         if "clear_scale" in problem.pindex and problem.pindex["clear_scale"].stop > problem.pindex["clear_scale"].start:
             pd["clear_scale"] = scales
