@@ -381,10 +381,14 @@ class Workspace:
         for name, (bx, by) in self.base.items():
             ax.annotate(name, (bx, by), textcoords="offset points", xytext=(4, -10), fontsize=7)
         title = f"{self.model} ({self.workspace_title}, {self.method}/{self.solver}): area {self.area:.4g}"
+        if self.slice is not None:            # two lines: a plane's title is long
+            title = (f"{self.model} ({self.method}/{self.solver}): area {self.area:.4g}"
+                     + (" rad^2" if self.units[0] == "angle" else "") + f"\n{self.workspace_title}")
         if not self.complete:
             title += " INCOMPLETE"
         ax.set_title(title, fontsize=9)
         if self.slice is not None:
+            ax.figure.subplots_adjust(top=min(ax.figure.subplotpars.top, 0.92))     # room for two lines
             unit = " (rad)" if self.units[0] == "angle" else ""
             ax.set_xlabel(self.coords[0] + unit, fontsize=8)
             ax.set_ylabel(self.coords[1] + unit, fontsize=8)

@@ -3,7 +3,9 @@
 A thin layer over :func:`casws.tracing.trace_workspace` (and, for
 ``--method grid``, :func:`casws.grid.grid_workspace`).  ``--workspace``
 chooses the class (:mod:`casws.workspaces`); ``--phi`` and ``--phi-range``
-take radians, or degrees with a trailing ``deg``, as the model files.
+take radians, or degrees with a trailing ``deg``, as the model files.  A spatial
+model is traced one plane at a time: ``--z Z [--orientation R P Y]`` (a slice) or
+``--position X Y Z [--yaw YAW]`` (an orientation workspace), :mod:`casws.spatial.options`.
 """
 
 from __future__ import annotations
@@ -19,9 +21,11 @@ DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "haug_standa
 
 def _parser():
     from .workspaces import add_class_arguments
+    from .spatial.options import add_plane_arguments
     ap = ArgumentParser(prog="python -m casws.trace",
                                  description="Trace the complete workspace (maximal, constant, inclusive, total or "
-                                             "dextrous) of a planar parallel manipulator.")
+                                             "dextrous) of a planar parallel manipulator, or a slice or an "
+                                             "orientation workspace of a spatial one.")
     ap.add_argument("model", nargs="?", default=None,
                     help="model YAML file (default: models/haug_standard.yaml)")
     ap.add_argument("--method", choices=("chord", "ray", "grid"), default="chord",
@@ -42,6 +46,7 @@ def _parser():
                          ".geojson (a Polygon per component, voids as holes), .svg or .pdf (the figure), .dxf "
                          "(polylines on layers outer and void; needs ezdxf); repeatable")
     add_class_arguments(ap)
+    add_plane_arguments(ap)
     ap.add_argument("--gradient", metavar="KEY[,KEY...]", default=None,
                     help="also compute the exact area gradient dA/dKEY for these design parameters (keys of "
                          "casws.sweep: l1.max, xi1.min, phi.max, base.E.x, triangle.r1, ...), written to the JSON "
@@ -76,9 +81,10 @@ def main(argv=None) -> int:
 
 
 def _main(argv, plotter) -> int:
+    from .spatial.options import PLANE_OPTIONS
     from .workspaces import CLASS_OPTIONS
     argv = sys.argv[1:] if argv is None else argv
-    args = _parser().parse_args(protect_negative_values(argv, {**CLASS_OPTIONS, "--largest-disc": 2}))
+    args = _parser().parse_args(protect_negative_values(argv, {**CLASS_OPTIONS, **PLANE_OPTIONS, "--largest-disc": 2}))
     error = _argument_error(args)
     if error:
         return cli_error(error)
@@ -87,6 +93,7 @@ def _main(argv, plotter) -> int:
 
 def _argument_error(args) -> str:
     """What is wrong with the options that need no model (a message), or ``""``."""
+    from .spatial.options import plane_arguments
     from .workspaces import class_arguments
     if args.chord_length is not None and not args.chord_length > 0:
         return f"--chord-length: must be a positive number, got {args.chord_length}"
@@ -95,6 +102,7 @@ def _argument_error(args) -> str:
     try:
         class_arguments(args)
         check_time_limit(args.time_limit)
+        args.plane = plane_arguments(args)
     except ValueError as exc:
         return str(exc)
     if args.time_limit is not None and args.method == "grid":
@@ -149,9 +157,31 @@ def _extras_error(args, model, workspace, phi, phi_range) -> str:
     return ""
 
 
+def _plane_error(args, model) -> str:
+    """What is wrong with the plane options for this model (a message), or ``""``: plane options
+    for a planar model; for a spatial one none, or options of planar models."""
+    from .model import Manipulator
+    if isinstance(model, Manipulator):
+        if args.plane:
+            return (f"{'--z' if 'z' in args.plane else '--position'}: slices and orientation workspaces are for "
+                    f"spatial models (three coordinates per joint); {model.name} is planar")
+        return ""
+    if not args.plane:
+        return (f"{model.name} is a spatial model, traced one plane at a time: give --z Z [--orientation R P Y] (a "
+                "slice) or --position X Y Z [--yaw YAW] (an orientation workspace)")
+    planar_only = [name for name, given in (("--workspace", args.workspace != "maximal"), ("--phi", args.phi),
+                                            ("--phi-range", args.phi_range), ("--gradient", args.gradient),
+                                            ("--singular-loci", args.singular_loci),
+                                            ("--largest-disc", args.largest_disc),
+                                            ("--method grid", args.method == "grid")) if given]
+    if planar_only:
+        return f"{planar_only[0]}: for planar models; {model.name} is spatial"
+    return ""
+
+
 def _run(args, plotter) -> int:
     """Load the model, trace, write; the exit status."""
-    from .model import load_model, planar
+    from .model import load_model
     from .workspaces import class_arguments
     from .tracing import TraceError, trace_workspace
     model_path = args.model or str(DEFAULT_MODEL)
@@ -162,12 +192,14 @@ def _run(args, plotter) -> int:
         if args.export:
             from .export import check_export_path
             exports = [check_export_path(p) for p in args.export]
+        model = load_model(model_path)
+        error = _plane_error(args, model)
+        if error:
+            return cli_error(f"{model_path}: {error}")
         if args.gradient is not None:
             from .design import Design
             design = Design.from_file(model_path, [k for k in args.gradient.split(",")])
             model = design.model
-        else:
-            model = planar(load_model(model_path))
     except (ModelError, ValueError) as exc:
         return cli_error(exc)
     if args.method == "grid" and args.grid < 3:
@@ -185,6 +217,7 @@ def _run(args, plotter) -> int:
                 extra = {} if args.time_limit is None else {"time_limit": args.time_limit}
                 if args.resolution is not None:
                     extra["resolution"] = args.resolution
+                extra.update(args.plane)
                 ws = trace_workspace(model, method=args.method, solver=args.solver, workspace=workspace, phi=phi,
                                      phi_range=phi_range, chord_length=args.chord_length,
                                      progress=not args.quiet, cancel=stop.flag, **extra)

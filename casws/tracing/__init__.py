@@ -163,10 +163,11 @@ def trace_workspace(model, method: str = "chord", solver="lfopc", workspace: str
                          "orientation) or an orientation workspace (position, yaw)")
     plane = spatial_plane(model, z=z, orientation=orientation, position=position, yaw=yaw)
     ws = trace_plane(plane, method, solver, opts)
-    if plane.kind == "orientation" and plane.wraps and ws.loops:
+    if plane.kind == "orientation" and plane.wraps:
         ws.complete = False
-        ws.missing.append("the orientations reach the edge of the (roll, pitch) domain, roll = +-pi or pitch = "
-                          "+-pi/2, where the set continues beyond it: not traced")
+        ws.missing.insert(0, f"the orientations wrap round the torus of (roll, pitch) in "
+                             f"{' and '.join(plane.membership.wrapped)}: no window of it holds them whole (every "
+                             "line of that angle may hold a member), so no trace of a window is the set")
     return ws
 
 
