@@ -28,10 +28,11 @@ _LAZY = {
     "get_solver": ".solvers",
     "trace_workspace": ".tracing",
     "Workspace": ".result",
+    "volume": ".volume",
 }
 
 __all__ = ["ModelError", "Manipulator", "load_model", "Problem", "SolveResult", "get_solver",
-           "trace_workspace", "Workspace", "__version__"]
+           "trace_workspace", "Workspace", "volume", "__version__"]
 
 
 def __getattr__(name):

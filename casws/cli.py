@@ -27,6 +27,7 @@ COMMANDS = {
     "crosscheck": ("casws.crosscheck", "every sub-problem of a trace through both solvers"),
     "grid": ("casws.grid", "the discretization method with exact membership (the reference)"),
     "export": ("casws.export", "a result file to CSV, GeoJSON, SVG, PDF or DXF"),
+    "volume": ("casws.volume", "the volume of a spatial platform's constant-orientation workspace, by slices"),
     "optimize": ("casws.optimize", "optimize a design"),
 }
 

@@ -28,6 +28,7 @@ error.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import inspect
 import itertools
@@ -173,20 +174,28 @@ def _cpu_count() -> int:
 _NOT_RUN = {"row": {"error": "not run: interrupted"}, "result": None}
 
 
-def _map_local(specs, workers, done, cancel=None):
-    """Run the specs on ``workers`` local processes (in this process when 1); call ``done(spec, out)``.
-    Once ``cancel`` is set, the designs not started are not run (their rows say so)."""
-    if workers == 1:
-        for spec in specs:
-            done(spec, _NOT_RUN if cancel is not None and cancel.is_set() else _run_design(spec))
-        return
+def local_pool(workers):
+    """The process pool of :func:`_map_local` (``with local_pool(n) as pool``), to keep across
+    several calls (casws.volume's rounds of slices)."""
     import multiprocessing
-    from concurrent.futures import CancelledError, FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import ProcessPoolExecutor
     from .interrupt import ignore_interrupts
     # spawn: fresh interpreters, nothing inherited from a caller that may hold threads or compiled state.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=ignore_interrupts) as pool:
-        futures = {pool.submit(_run_design, spec): spec for spec in specs}
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=ignore_interrupts)
+
+
+def _map_local(specs, workers, done, cancel=None, fn=_run_design, pool=None):
+    """Run ``fn`` on the specs on ``workers`` local processes (in this process when 1 and no
+    ``pool`` is given; else on ``pool``, :func:`local_pool`, kept open); call ``done(spec, out)``.
+    Once ``cancel`` is set, the specs not started are not run (their rows say so)."""
+    if workers == 1 and pool is None:
+        for spec in specs:
+            done(spec, _NOT_RUN if cancel is not None and cancel.is_set() else fn(spec))
+        return
+    from concurrent.futures import CancelledError, FIRST_COMPLETED, wait
+    with contextlib.nullcontext(pool) if pool is not None else local_pool(workers) as run:
+        futures = {run.submit(fn, spec): spec for spec in specs}
         pending = set(futures)
         while pending:
             finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
@@ -203,40 +212,48 @@ def _map_local(specs, workers, done, cancel=None):
                     fut.cancel()              # not started yet: never started; running ones stop by the flag
 
 
-def _map_dask(specs, address, workers, done):
-    """Run the specs on a dask.distributed cluster (``"local"``: a LocalCluster of ``workers`` processes)."""
+@contextlib.contextmanager
+def dask_client(address, workers):
+    """A dask.distributed Client for ``address`` (a scheduler address, ``"local"``: a LocalCluster
+    of ``workers`` processes, or a Client, kept open), closed (with its cluster) at the end."""
     try:
         import distributed
     except ImportError:
         raise SweepError("--dask: dask.distributed is not installed; pip install 'casws[dask]'") from None
+    if isinstance(address, distributed.Client):
+        yield address
+        return
     cluster = None
     try:
-        if isinstance(address, distributed.Client):
-            client, own = address, False
-        else:
-            if address == "local":
-                cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   dashboard_address=None)
-                address = cluster.scheduler_address
-            try:
-                client, own = distributed.Client(address, timeout=30), True
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise SweepError(f"--dask: cannot connect to {address}: {exc}") from None
+        if address == "local":
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                               dashboard_address=None)
+            address = cluster.scheduler_address
         try:
-            futures = client.map(_run_design, specs, pure=False)
-            by_key = {f.key: spec for f, spec in zip(futures, specs)}
-            for fut in distributed.as_completed(futures):
-                try:
-                    out = fut.result()
-                except Exception as exc:  # a lost worker or an unpicklable result: that design's row
-                    out = {"row": {"error": f"worker failed: {type(exc).__name__}: {exc}"}, "result": None}
-                done(by_key[fut.key], out)
+            client = distributed.Client(address, timeout=30)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--dask: cannot connect to {address}: {exc}") from None
+        try:
+            yield client
         finally:
-            if own:
-                client.close()
+            client.close()
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def _map_dask(specs, address, workers, done, fn=_run_design):
+    """Run ``fn`` on the specs on a dask.distributed cluster (:func:`dask_client`)."""
+    with dask_client(address, workers) as client:
+        import distributed
+        futures = client.map(fn, specs, pure=False)
+        by_key = {f.key: spec for f, spec in zip(futures, specs)}
+        for fut in distributed.as_completed(futures):
+            try:
+                out = fut.result()
+            except Exception as exc:  # a lost worker or an unpicklable result: that spec's row
+                out = {"row": {"error": f"worker failed: {type(exc).__name__}: {exc}"}, "result": None}
+            done(by_key[fut.key], out)
 
 
 def _progress_fn(progress):
