@@ -8,8 +8,9 @@ slices' loops into one another would have to match components, voids and their b
 deaths between slices by hand.
 
 The field: on each traced slice, the signed distance to its traced boundary (positive
-inside; from the exact containment of the grid's nodes by the slice's loops and
-:func:`scipy.ndimage.distance_transform_edt`, half a cell corrected), on a slice where the
+inside): the sign by the exact containment of the grid's nodes in the slice's loops, the
+distance exact (to the loops' segments) within three cells of the boundary and by
+:func:`scipy.ndimage.distance_transform_edt` (half a cell corrected) beyond; on a slice where the
 workspace ends a negative constant; between slices it is interpolated linearly in z onto a
 uniform grid, and cut by the clip planes (``min(field, z - z0, z1 - z)`` where an interval
 ends at a clip, so that the cap lies exactly in that plane).  The grid is padded with
@@ -63,18 +64,37 @@ def _slice_field(loops, X, Y, h):
     d_in = distance_transform_edt(m, sampling=h)
     d_out = distance_transform_edt(~m, sampling=h)
     half = 0.5 * min(h)
-    return np.where(m, d_in - half, -(d_out - half))
+    field = np.where(m, d_in - half, -(d_out - half))
+    near = np.abs(field) <= 3.0 * max(h)
+    field[near] = np.where(m[near], 1.0, -1.0) * _distance(np.column_stack([X[near], Y[near]]),
+                                                           [xy for _, xy in loops])
+    return field
 
 
-def volume_field(vol, n=160, nz=200):
+def _distance(pts, loops, chunk=2048):
+    """The distance of each point to the nearest segment of the closed polylines ``loops``."""
+    a = np.vstack([xy for xy in loops])
+    b = np.vstack([np.roll(xy, -1, axis=0) for xy in loops])
+    ab = b - a
+    den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    out = np.empty(len(pts))
+    for k in range(0, len(pts), chunk):
+        p = pts[k:k + chunk, None, :]
+        t = np.clip(np.einsum("pij,ij->pi", p - a, ab) / den, 0.0, 1.0)
+        out[k:k + chunk] = np.sqrt(np.min(np.sum((a + t[..., None] * ab - p) ** 2, axis=2), axis=1))
+    return out
+
+
+def volume_field(vol, n=128, nz=160):
     """``(field, origin, spacing)``: the field of the module docstring on an (n + 4) x (n + 4) x
     nz' grid (nodes ``origin + index * spacing``)."""
     loops = {s["z"]: vol.loops(s["z"]) for s in vol.slices}
     pts = np.vstack([xy for ls in loops.values() for _, xy in ls])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     h = (hi - lo) / n
-    lo, hi = lo - 2 * h, hi + 2 * h
-    X, Y = np.meshgrid(np.linspace(lo[0], hi[0], n + 4), np.linspace(lo[1], hi[1], n + 4), indexing="ij")
+    lo = lo - 2 * h
+    hi = lo + (n + 3) * h                     # the nodes lo + k h, k = 0 .. n + 3
+    X, Y = np.meshgrid(lo[0] + h[0] * np.arange(n + 4), lo[1] + h[1] * np.arange(n + 4), indexing="ij")
     far = -float(np.hypot(*(hi - lo)))
     zs, fields = [], []
     for s in vol.slices:
@@ -99,13 +119,18 @@ def volume_field(vol, n=160, nz=200):
     return np.transpose(field, (1, 2, 0)), np.array([lo[0], lo[1], levels[0]]), np.array([h[0], h[1], dz])
 
 
-def volume_mesh(vol, n=160, nz=200):
+def volume_mesh(vol, n=128, nz=160):
     """The closed mesh (a :class:`trimesh.Trimesh`) of the volume's slices."""
     import trimesh
     from skimage.measure import marching_cubes
     field, origin, spacing = volume_field(vol, n, nz)
+    # no node exactly on the level: marching cubes would put several vertices of a cell at one
+    # place, and faces of no area there, which trimesh's processing would drop (a hole)
+    field[field == 0.0] = -1e-9 * float(np.min(spacing))
     verts, faces, _, _ = marching_cubes(field, level=0.0, spacing=tuple(spacing))
-    mesh = trimesh.Trimesh(vertices=verts + origin, faces=faces, process=True)
+    # process=False: marching cubes shares each vertex between the cells of its edge already, and
+    # trimesh's merging by distance could join two of them (a hole, or a pinch)
+    mesh = trimesh.Trimesh(vertices=verts + origin, faces=faces, process=False)
     if mesh.volume < 0:
         mesh.invert()
     return mesh

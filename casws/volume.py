@@ -190,18 +190,17 @@ def _topology_changes(rows, panel) -> bool:
 
 
 def _to_split(rows, panels, tolerance, min_width) -> list:
-    """The panels to split this round (module docstring, step 2): none when the estimate is
-    within the tolerance and no panel wider than ``min_width`` changes topology."""
+    """The panels to split this round (module docstring, step 2): none once the estimate is
+    within the tolerance; else those whose estimate exceeds half their share, and those wider
+    than ``min_width`` whose slices differ in topology."""
     vol = sum(_simpson(rows, p) for p in panels)
     errs = [_panel_error(rows, p) for p in panels]
-    total_w = sum(p[2] - p[0] for p in panels)
-    over = sum(errs) > tolerance * abs(vol)
-    share = 0.5 * tolerance * abs(vol) / total_w
+    if sum(errs) <= tolerance * abs(vol):
+        return []
+    share = 0.5 * tolerance * abs(vol) / sum(p[2] - p[0] for p in panels)
     out = [p for p, e in zip(panels, errs)
-           if (over and e > share * (p[2] - p[0])) or (p[2] - p[0] > min_width and _topology_changes(rows, p))]
-    if over and not out:
-        out = [panels[int(np.argmax(errs))]]
-    return out
+           if e > share * (p[2] - p[0]) or (p[2] - p[0] > min_width and _topology_changes(rows, p))]
+    return out or [panels[int(np.argmax(errs))]]
 
 
 def _first_panels(intervals) -> list:
