@@ -11,8 +11,9 @@ The field: on each traced slice, the signed distance to its traced boundary (pos
 inside): the sign by the exact containment of the grid's nodes in the slice's loops, the
 distance exact (to the loops' segments) within three cells of the boundary and by
 :func:`scipy.ndimage.distance_transform_edt` (half a cell corrected) beyond; on a slice where the
-workspace ends a negative constant; between slices it is interpolated linearly in z onto a
-uniform grid, and cut by the clip planes (``min(field, z - z0, z1 - z)`` where an interval
+workspace ends none; between slices it is interpolated in z onto a uniform grid (linearly, and
+towards an end so that the region shrinks to a point with an area linear in z,
+:func:`_between`), and cut by the clip planes (``min(field, z - z0, z1 - z)`` where an interval
 ends at a clip, so that the cap lies exactly in that plane).  The grid is padded with
 outside nodes, so the surface is closed (watertight).
 """
@@ -98,25 +99,39 @@ def volume_field(vol, n=128, nz=160):
     far = -float(np.hypot(*(hi - lo)))
     zs, fields = [], []
     for s in vol.slices:
-        f = _slice_field(loops[s["z"]], X, Y, tuple(h)) if loops[s["z"]] else None
         zs.append(s["z"])
-        fields.append(np.full(X.shape, far) if f is None else f)
-    zs, fields = np.array(zs), np.stack(fields)
+        fields.append(_slice_field(loops[s["z"]], X, Y, tuple(h)) if loops[s["z"]] else None)
+    zs = np.array(zs)
     z0, z1 = zs.min(), zs.max()
     dz = (z1 - z0) / nz
     levels = z0 - 1.5 * dz + dz * np.arange(nz + 4)            # no node on the clip planes
-    k = np.clip(np.searchsorted(zs, levels) - 1, 0, len(zs) - 2)
-    t = np.clip((levels - zs[k]) / (zs[k + 1] - zs[k]), 0.0, 1.0)[:, None, None]
-    field = (1 - t) * fields[k] + t * fields[k + 1]
+    field = np.stack([_between(fields, zs, z, far) for z in levels])
     for a, b in vol.intervals:
         for end, sign in ((a, 1.0), (b, -1.0)):
             if any(s["z"] == end and s["traced"] for s in vol.slices):           # a clip: a flat cap
                 field = np.minimum(field, (sign * (levels - end))[:, None, None])
-    field[levels < z0 - 1e-9 * dz] = np.minimum(field[levels < z0 - 1e-9 * dz], far)
-    field[levels > z1 + 1e-9 * dz] = np.minimum(field[levels > z1 + 1e-9 * dz], far)
     field[:, [0, -1], :] = far
     field[:, :, [0, -1]] = far
     return np.transpose(field, (1, 2, 0)), np.array([lo[0], lo[1], levels[0]]), np.array([h[0], h[1], dz])
+
+
+def _between(fields, zs, z, far):
+    """The field at height z from the slices' fields (None where the workspace ends): linear
+    between two traced slices; towards an end, the traced slice's field F lowered by
+    ``max(F) (1 - sqrt(1 - s))`` (s the fraction of the way to the end), so that a region that
+    shrinks to a point has an area linear in z (a disc's radius ~ sqrt(1 - s)), as the slices'
+    areas do where a smooth workspace ends; outside the slices, and between two ends, ``far``."""
+    if z < zs[0] or z > zs[-1]:
+        return np.full(next(f for f in fields if f is not None).shape, far)
+    k = int(np.clip(np.searchsorted(zs, z) - 1, 0, len(zs) - 2))
+    t = float(np.clip((z - zs[k]) / (zs[k + 1] - zs[k]), 0.0, 1.0))
+    a, b = fields[k], fields[k + 1]
+    if a is not None and b is not None:
+        return (1.0 - t) * a + t * b
+    if a is None and b is None:
+        return np.full(next(f for f in fields if f is not None).shape, far)
+    F, s = (a, t) if b is None else (b, 1.0 - t)
+    return F - max(float(F.max()), 0.0) * (1.0 - np.sqrt(max(1.0 - s, 0.0)))
 
 
 def volume_mesh(vol, n=128, nz=160):
@@ -124,9 +139,13 @@ def volume_mesh(vol, n=128, nz=160):
     import trimesh
     from skimage.measure import marching_cubes
     field, origin, spacing = volume_field(vol, n, nz)
-    # no node exactly on the level: marching cubes would put several vertices of a cell at one
-    # place, and faces of no area there, which trimesh's processing would drop (a hole)
-    field[field == 0.0] = -1e-9 * float(np.min(spacing))
+    # no node on or very near the level: marching cubes would put the vertices of its edges at
+    # (nearly) one place, which a reader that merges close vertices (trimesh's, on loading an
+    # STL) joins into faces of no area, and drops: holes.  Nodes within 1e-4 of a cell move
+    # off the level by that much (the surface by at most that much).
+    eps = 1e-4 * float(np.min(spacing))
+    close = np.abs(field) < eps
+    field[close] = np.where(field[close] > 0.0, eps, -eps)
     verts, faces, _, _ = marching_cubes(field, level=0.0, spacing=tuple(spacing))
     # process=False: marching cubes shares each vertex between the cells of its edge already, and
     # trimesh's merging by distance could join two of them (a hole, or a pinch)
