@@ -16,6 +16,12 @@ result's own limitations account for: loops that come within the resolution of e
 fails otherwise), ``timeout`` or ``error`` (an exit status other than 0 and 1, no JSON, or an
 exit status that disagrees with the result).
 
+Designs of the spatial families (issue 24, scripts/spatial_designs.py) are traced in their two
+planes instead, the slice (``--z Z --orientation R P Y``) and the orientation workspace
+(``--position X Y Z --yaw YAW``) through the nominal pose, and judged by the independent
+reference of tests/spatial_reference.py (:func:`spatial_designs.judge_plane`: area, every point
+on the boundary, the grid's boundary covered, component and void counts).
+
 With ``--classes`` the constant, inclusive and total classes of each design are traced too, with
 the manifest's PHI and ranges (radians on the command line), against the grid of the same class;
 ``--no-maximal`` leaves the maximal workspace out.  Designs of the ``singularity`` family (issue 23)
@@ -53,6 +59,7 @@ import campaign_check as cc  # noqa: E402
 
 SCHEMA = "casws.campaign/1"
 CLASSES = ("constant", "inclusive", "total")
+PLANES = ("slice", "orientation")
 
 
 # ------------------------------------------------------------------ the runs
@@ -66,6 +73,12 @@ def jobs(manifest: dict, root: Path, maximal=True, classes=False, limit=None, on
         designs = designs[:limit]
     for e in designs:
         base = {"design": e["name"], "family": e["family"], "file": str(root / e["file"])}
+        if e["family"].startswith("spatial"):         # issue 24: its two planes
+            for plane in e["planes"]:
+                kind = "slice" if "z" in plane else "orientation"
+                out.append({**base, "workspace": kind, "phi": None, "phi_range": None,
+                            "plane": {k: v for k, v in plane.items() if k != "area_fraction"}})
+            continue
         singular = e["family"] == "singularity"      # issue 23: the constant and total classes
         if maximal and not singular:
             out.append({**base, "workspace": "maximal", "phi": None, "phi_range": None})
@@ -82,7 +95,10 @@ def job_name(job) -> str:
 
 
 def class_label(job) -> str:
-    """``maximal``, ``constant 12.3 deg``, ``inclusive [-10, 20.5] deg``."""
+    """``maximal``, ``constant 12.3 deg``, ``inclusive [-10, 20.5] deg``, a plane's title."""
+    if job.get("plane"):
+        from casws.result_check import slice_title
+        return slice_title(job["plane"])
     if job["phi"] is not None:
         return f"{job['workspace']} {math.degrees(job['phi']):.4g} deg"
     if job["phi_range"] is not None:
@@ -95,12 +111,17 @@ def trace_command(job, method, solver, out_json, out_png) -> list:
     """The ``python -m casws.trace`` command line of a job (angles in radians, exact repr)."""
     cmd = [sys.executable, "-m", "casws.trace", job["file"], "--method", method, "--solver", solver,
            "--out", str(out_json), "--plot", str(out_png), "--quiet"]
-    if job["workspace"] != "maximal":
+    if job["workspace"] not in ("maximal",) + PLANES:
         cmd += ["--workspace", job["workspace"]]
     if job["phi"] is not None:
         cmd += [f"--phi={job['phi']!r}"]
     if job["phi_range"] is not None:
         cmd += ["--phi-range", repr(job["phi_range"][0]), repr(job["phi_range"][1])]
+    plane = job.get("plane") or {}
+    if "z" in plane:
+        cmd += [f"--z={plane['z']!r}", "--orientation", *(repr(a) for a in plane["orientation"])]
+    elif "position" in plane:
+        cmd += ["--position", *(repr(c) for c in plane["position"]), f"--yaw={plane['yaw']!r}"]
     return cmd
 
 
@@ -216,7 +237,11 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
         t0 = time.perf_counter()
         try:
             model = load_model(job["file"])
-            cmp, n = cc.judge(model, ws, job["workspace"], job["phi"], job["phi_range"], n=grid_n)
+            if job.get("plane"):
+                import spatial_designs
+                cmp, n = spatial_designs.judge_plane(model, ws, job["plane"], n=min(grid_n, 300)), min(grid_n, 300)
+            else:
+                cmp, n = cc.judge(model, ws, job["workspace"], job["phi"], job["phi_range"], n=grid_n)
             row["check"] = {k: v for k, v in cmp.items() if k != "failed"}
             row["check"]["grid_n"] = n
             row["failed"] = cmp["failed"]
@@ -258,10 +283,10 @@ def summary_line(rows, label) -> str:
 def summary_lines(rows, method, solver) -> list:
     """One line per workspace class present, and one for the classes together."""
     lines = []
-    kinds = [w for w in ("maximal",) + CLASSES if any(r["workspace"] == w for r in rows)]
+    kinds = [w for w in ("maximal",) + CLASSES + PLANES if any(r["workspace"] == w for r in rows)]
     for w in kinds:
         lines.append(summary_line([r for r in rows if r["workspace"] == w], f"{method}/{solver} {w}"))
-    cls = [r for r in rows if r["workspace"] != "maximal"]
+    cls = [r for r in rows if r["workspace"] in CLASSES]
     if len(kinds) > 1 and cls:
         lines.append(summary_line(cls, f"{method}/{solver} constant+inclusive+total"))
     return lines

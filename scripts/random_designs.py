@@ -11,6 +11,10 @@ of one of four families, named in its ``description`` and in the manifest:
 * ``orientation``: the same with orientation limits (2.3), some narrow (2-20 degrees);
 * ``points``: explicit platform points whose centre is offset from the working point, two or three
   platform joints (two legs share one when there are two), leg limits only;
+* ``spatial``, ``spatial-cones``, ``spatial-interference`` (issue 24, with ``--families``): random
+  6-6 Gough-Stewart platforms, with joint cones or leg interference (scripts/spatial_designs.py),
+  each with a slice and an orientation plane through its nominal pose (``planes`` in the
+  manifest), which the campaign traces and judges by the reference of tests/spatial_reference.py;
 * ``singularity`` (issue 23, with ``--families``): a design of the ``legs``, ``joints`` or
   ``points`` family (in turn) with the singularity constraint ``kappa.min``: both aspects
   (|kappa| >= EPS) or one, the aspect of the nominal pose, EPS a random fraction of |kappa| there
@@ -52,13 +56,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
 from casws.errors import ModelError
 from casws.grid import class_membership, default_bbox, grid_workspace
 from casws.model import model_from_dict
 
 FAMILIES = ("legs", "joints", "orientation", "points")
 #: Families a campaign can ask for besides the default ones (``--families``).
-EXTRA_FAMILIES = ("singularity",)
+EXTRA_FAMILIES = ("singularity", "spatial", "spatial-cones", "spatial-interference")
 #: The families a singularity design is drawn from, in turn.
 SINGULAR_BASES = ("legs", "joints", "points")
 SCHEMA = "casws.designs/1"
@@ -261,6 +267,9 @@ def draw(seed: int, index: int, family: str, attempt: int = 0):
     """
     if family == "singularity":
         return _singular(seed, index, attempt)
+    if family.startswith("spatial"):
+        import spatial_designs
+        return spatial_designs.draw(seed, index, family, attempt)
     if family not in FAMILIES:
         raise ValueError(f"family: must be one of {', '.join(FAMILIES + EXTRA_FAMILIES)}, got {family!r}")
     rng = np.random.default_rng([seed, index, attempt])
@@ -391,7 +400,7 @@ def keep_design(seed: int, index: int, family: str, progress=None):
             model = model_from_dict(yaml.safe_load(text), source=data["name"])
         except ModelError as exc:          # a generator bug: say so instead of skipping silently
             raise GenerationError(f"design {index} ({family}), attempt {attempt}: invalid model: {exc}") from None
-        reason = screen(model)
+        reason = _screen(model, info)
         if reason is None:
             return text, model, info
         if progress:
@@ -400,9 +409,21 @@ def keep_design(seed: int, index: int, family: str, progress=None):
                           f"(last: {reason})")
 
 
+def _screen(model, info):
+    if info["family"].startswith("spatial"):
+        import spatial_designs
+        return spatial_designs.screen(model, info)
+    return screen(model)
+
+
 # ------------------------------------------------------------------ the set
 def _entry(model, path: Path, info: dict, rng) -> dict:
-    """The manifest entry of a kept design: its summary grid and class specification."""
+    """The manifest entry of a kept design: its summary grid and class specification (a spatial
+    design: its planes, and the slice's members on the screening grid as its grid)."""
+    if info["family"].startswith("spatial"):
+        frac = info["planes"][0]["area_fraction"]
+        return {"name": model.name, "file": path.name, **info, "classes": None,
+                "grid": {"n": 64, "area": frac, "components": 0, "voids": 0}}
     g = grid_workspace(model, n=SUMMARY_N, bbox="tight")
     return {"name": model.name, "file": path.name, **info,
             "grid": {"n": SUMMARY_N, "area": g.area, "components": g.n_components, "voids": g.n_voids,
@@ -462,7 +483,8 @@ def summary(manifest: dict) -> str:
         lines.append(f"  {fam:12s} {len(es):4d} designs, {sum(e['attempt'] for e in es):4d} re-draws, "
                      f"{sum(e['grid']['components'] > 1 for e in es):3d} with several components, "
                      f"{sum(e['grid']['voids'] > 0 for e in es):3d} with voids, "
-                     f"{sum(e['classes']['coarse_members']['total'] == 0 for e in es):3d} with an empty coarse total class")
+                     f"{sum((e['classes'] or {}).get('coarse_members', {}).get('total', 1) == 0 for e in es):3d} "
+                     "with an empty coarse total class")
     return "\n".join(lines)
 
 
