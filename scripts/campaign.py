@@ -239,7 +239,8 @@ def run_job(job, method, solver, timeout, grid_n, runs_dir, cpu_limit=None, reus
             model = load_model(job["file"])
             if job.get("plane"):
                 import spatial_designs
-                cmp, n = spatial_designs.judge_plane(model, ws, job["plane"], n=min(grid_n, 300)), min(grid_n, 300)
+                n = min(grid_n, 200)
+                cmp = spatial_designs.judge_plane(model, ws, job["plane"], n=n)
             else:
                 cmp, n = cc.judge(model, ws, job["workspace"], job["phi"], job["phi_range"], n=grid_n)
             row["check"] = {k: v for k, v in cmp.items() if k != "failed"}

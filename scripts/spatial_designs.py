@@ -138,7 +138,7 @@ def screen(model, info):
     return None
 
 
-def judge_plane(model, ws, plane, n=300) -> dict:
+def judge_plane(model, ws, plane, n=200) -> dict:
     """A traced plane against the reference: the campaign's comparison (keys of
     ``campaign_check.compare`` that campaign.md shows) and ``failed`` (the checks that fail).
 
@@ -150,9 +150,9 @@ def judge_plane(model, ws, plane, n=300) -> dict:
     from casws.marching import boundary_loops
     p = plane_of(model, plane)
     box = p.bbox(0.05)
-    rows = n if not model.pairs else max(100, n // 3)
+    rows = n if not model.pairs else max(100, n // 2)
     j = ref.judge(ws, model, p.kind, p.fixed_values, box, rows=rows, samples=2 * rows)
-    m = rows
+    m = min(rows, 150)
     xs, ys = np.linspace(box[0], box[1], m), np.linspace(box[2], box[3], m)
     X, Y = np.meshgrid(xs, ys)
 

@@ -56,10 +56,26 @@ parameters as NLP variables are a relaxation, and separating planes (kept as
 ``interference="plane"``, exact and smooth, IPOPT agrees) made LFOPC's chords fail.  The
 bifurcation least squares weights the squared rows of an active set.
 
-What the tracer does not have yet
----------------------------------
-A :class:`.plane.Plane` is the seam of ``design/plane-seams.md``; the tracer does not take
-it yet (casws.tracing reads ``ctx.model``, ``Membership`` and ``Problems.of``).
+The orientation plane's domain
+------------------------------
+With the yaw fixed, R = Rz(yaw) Ry(pitch) Rx(roll) is a distinct rotation for every (roll,
+pitch) of the torus ([-pi, pi)^2; (roll + pi, pi - pitch) is the rotation of yaw + pi), and
+membership is 2 pi periodic in both.  The plane's domain is a window of the torus cut, in each
+angle without limits, through the widest band of that angle that certainly holds no member
+(:meth:`.membership.OrientationMembership.window`); the NLPs keep u in the window by rows with
+a parameter, so one kernel serves every window.  A set with no such band wraps round the torus
+(``Plane.wraps``): casws.trace_workspace reports it incomplete.  A platform without limits has
+components at (+-pi, +-pi) (upside down, and yaw + pi).
+
+Tracing, volumes
+----------------
+:class:`.plane.Plane` is the seam of ``design/plane-seams.md``: :func:`casws.tracing.trace_plane`
+traces it as it traces the planar classes (:mod:`casws.tracing.planar`), with no hidden
+coordinate (``has_w = False``, ``n_free = 0``: no P-I points, no envelopes); its points'
+records, labels and active sets are its own.  :func:`casws.trace_workspace` takes ``z`` and
+``orientation`` or ``position`` and ``yaw``; :mod:`casws.volume` integrates slices, and
+:mod:`casws.mesh` meshes them.  The independent reference of the tests is
+``tests/spatial_reference.py``.
 """
 
 from __future__ import annotations

@@ -59,6 +59,12 @@ tip, a slit, a neck, a contact) may be simplified by the traced boundary; the
 result lists it among its limitations, and never calls a trace complete that
 fails a check.
 
+What is traced is a *plane* (:mod:`.planar`: two traced coordinates, an exact membership,
+its NLPs, a scale, a box and an empty proof, its points' records): a planar class
+(:func:`.planar.planar_plane`, the planar code unchanged), or a spatial slice or orientation
+plane (:class:`casws.spatial.Plane`, no hidden coordinate: no P-I points), by
+:func:`.tracer.trace_plane`.
+
 The workspace classes (:mod:`casws.workspaces`) need no code here but their
 membership and the orientation their sub-problems are solved at
 (:class:`.context.ClassSpec`): the maximal and inclusive classes solve for phi;
@@ -75,7 +81,8 @@ module         role
 ============== ==============================================================
 options        :class:`TraceOptions`, :class:`TraceError`, :class:`StopTrace`
 state          :class:`TracePoint`, :class:`TraceLoop`, :class:`TraceLog`
-context        :class:`TraceContext` (frozen), the class spec, the problems
+planar         the plane protocol; a planar class's plane (:func:`planar_plane`)
+context        :class:`TraceContext` (frozen): the plane, runner, options, state
 runner         the one place that solves sub-problems: counts, records, stops
 classify       the quadtree classification, its lattice and crossings
 scan           exact scans for the first change of membership along a path
