@@ -17,7 +17,7 @@ import pytest
 
 from casws.model import load_model, model_from_dict
 from casws.spatial.membership import OrientationMembership, SliceMembership
-from spatial_reference import NEAR, reference, reference_margins, rotations
+from spatial_reference import NEAR, reference, reference_margins
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 RNG = np.random.default_rng(20261224)

@@ -27,7 +27,7 @@ import numpy as np
 from ..labels import bifurcation_label
 import casws.spatial.kinematics as K     # the module, not the package (whose __init__ imports us)
 from .manipulator import joint_positions, row_constraint
-from .membership import OrientationMembership, SliceMembership, certified_box
+from .membership import OrientationMembership, SliceMembership
 from .problems import SpatialProblems, plane_problems, pose_of
 
 __all__ = ["Plane", "slice_plane", "orientation_plane", "interfering_pairs"]
