@@ -55,7 +55,7 @@ def main(argv=None) -> int:
                 dt = time.perf_counter() - t0
                 j = judge(ws, model, pl.kind, pl.fixed_values, pl.bbox(0.05), rows=rows, samples=2 * rows)
                 bad += not j["ok"]
-                print(f"| {stem[15:] or 'hexapod'} | {ws.workspace_title} | {method}/{solver} | {dt:.2f} | "
+                print(f"| {stem[14:] or 'hexapod'} | {ws.workspace_title} | {method}/{solver} | {dt:.2f} | "
                       f"{ws.stats['subproblems']} | {ws.n_components}, {ws.n_voids} | {j['area_error']:.1e} | "
                       f"{j['off']} of {j['points']} | {j['coverage']:.1e} | {'ok' if j['ok'] else 'FAIL'} |", flush=True)
     print(f"{bad} failed")

@@ -221,13 +221,21 @@ def test_mixed_planar_majority_names_the_odd_joint():
         model_from_dict(data, "d")
 
 
-@pytest.mark.parametrize("command", ["trace", "grid", "crosscheck"])
+@pytest.mark.parametrize("command", ["grid", "crosscheck"])
 def test_planar_commands_refuse_spatial_models_in_one_line(command, capsys, tmp_path):
     import importlib
     mod = importlib.import_module(f"casws.{command}")
     assert mod.main([str(MODELS / "nategh_agheli_hexapod.yaml"), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "base: three coordinates per joint make a spatial model" in err
+
+
+def test_trace_asks_a_spatial_model_for_its_plane(capsys, tmp_path):
+    """casws.trace traces spatial models one plane at a time: without --z or --position, one line."""
+    from casws.trace import main
+    assert main([str(MODELS / "nategh_agheli_hexapod.yaml"), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a spatial model" in err and "--z Z" in err and "--position X Y Z" in err
 
 
 # ---------------------------------------------------------------- --pose
