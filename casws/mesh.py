@@ -30,8 +30,9 @@ __all__ = ["MESH_FORMATS", "check_mesh_path", "volume_field", "volume_mesh", "ex
 MESH_FORMATS = (".stl", ".ply", ".obj")
 
 
-def check_mesh_path(path) -> Path:
-    """``path`` as a Path when a mesh can be written there.
+def check_mesh_path(path, out=None) -> Path:
+    """``path`` as a Path when a mesh can be written there: its folder exists, or is ``out``
+    (the volume's output folder, made before the mesh is written).
 
     Raises
     ------
@@ -42,7 +43,7 @@ def check_mesh_path(path) -> Path:
     if path.suffix.lower() not in MESH_FORMATS:
         raise ValueError(f"--export {path}: unknown mesh format {path.suffix or '(no extension)'!r} "
                          f"(known: {', '.join(MESH_FORMATS)})")
-    if not path.parent.is_dir():
+    if not path.parent.is_dir() and (out is None or path.parent.resolve() != Path(out).resolve()):
         raise ValueError(f"--export {path}: no folder {path.parent}")
     missing = [m for m in ("skimage", "trimesh", "scipy") if importlib.util.find_spec(m) is None]
     if missing:

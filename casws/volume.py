@@ -267,7 +267,7 @@ def volume(model, orientation=(0.0, 0.0, 0.0), z_range=None, tolerance=0.01, *, 
     _check(orientation, z_range, tolerance, workers, max_slices)
     if export is not None:
         from .mesh import check_mesh_path
-        export = check_mesh_path(export)
+        export = check_mesh_path(export, out)
     orientation = tuple(float(a) for a in orientation)
     say = _say(progress, t0)
     full, intervals = z_extent(model, orientation, z_range)

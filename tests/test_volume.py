@@ -118,6 +118,7 @@ def test_the_command_line_writes_the_documents(shell_file, tmp_path, capsys):
     (["SHELL", "--z-range", "5", "1"], "--z-range: must be ZMIN ZMAX with ZMIN < ZMAX"),
     (["SHELL", "--orientation", "0", "a", "0"], "--orientation: must be an angle"),
     (["SHELL", "--export", "x.step"], "unknown mesh format '.step'"),
+    (["SHELL", "--export", "nowhere/x.stl"], "no folder"),
     (["SHELL", "--workers", "0"], "--workers: must be a positive integer"),
 ])
 def test_bad_input_is_one_line(args, fragment, shell_file, tmp_path, capsys):
@@ -125,10 +126,23 @@ def test_bad_input_is_one_line(args, fragment, shell_file, tmp_path, capsys):
     from casws.volume import main
     root = Path(__file__).resolve().parents[1]
     args = [str(shell_file) if a == "SHELL" else str(root / a) if a.endswith(".yaml") else a for a in args]
-    args = [str(tmp_path / a) if a == "x.step" else a for a in args]
+    args = [str(tmp_path / a) if a in ("x.step", "nowhere/x.stl") else a for a in args]
     assert main([*args, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("casws: error: ") and "\n" not in err and fragment in err, err
+
+
+def test_the_mesh_goes_into_the_output_folder(shell_file, tmp_path):
+    """``--out DIR --export DIR/FILE.stl``: DIR does not exist yet; the volume makes it, then the mesh."""
+    trimesh = pytest.importorskip("trimesh")
+    pytest.importorskip("skimage")
+    from casws.volume import main
+    out = tmp_path / "new"
+    assert main([str(shell_file), "--z-range", "1.5", "5", "--tolerance", "0.05", "--workers", "1", "--out",
+                 str(out), "--export", str(out / "shell.stl"), "--quiet"]) == 0
+    mesh = trimesh.load(out / "shell.stl")
+    exact = math.pi * (4 * 0.5 - (2 ** 3 - 1.5 ** 3) / 3)
+    assert mesh.is_watertight and abs(mesh.volume - exact) <= 0.02 * exact
 
 
 def test_the_module_is_callable(shell_file):
