@@ -105,3 +105,25 @@ def test_a_neck_of_a_void_and_a_void_of_two_cells(name, voids):
     assert ws.complete, ws.missing
     assert (ws.n_components, ws.n_voids) == (1, voids)
     assert cmp["failed"] == [], cmp["failed"]
+
+
+def test_a_seed_on_a_fragment_of_a_thin_tail_walks_the_whole_loop():
+    """``--seed 4711`` design 3 of the wide-platform family, constant class at 76.28 deg: a crescent
+    whose tail is thinner than the cells, so that the classification splits its boundary into
+    runs of a few crossings.  The first seed lay on such a fragment: its walk, given the fragment's
+    short chord and step budget, stopped after 74 steps (incomplete).  Walked again with the
+    trace's chord, the loop closes: one component, its area within 0.1% of a grid of 800 nodes
+    on the tight box (0.482141 against 0.482142 at n = 400; that grid sees the tail in three
+    pieces, and any grid specks near the needle's end)."""
+    from casws.grid import grid_workspace
+    model = load_model(THIN / "rd4711-003-wide-platform.yaml")
+    phi = 1.3313167904694438
+    ws = trace_workspace(model, "chord", "lfopc", workspace="constant", phi=phi)
+    assert ws.complete, ws.missing
+    assert (ws.n_components, ws.n_voids) == (1, 0)
+    ref = grid_workspace(model, n=800, bbox="tight", workspace="constant", phi=phi)
+    assert abs(ws.area - ref.area) <= 1e-3 * ref.area
+    # the tail ends in a needle, which every grid cuts into specks near its end (n = 1600 on a box
+    # 0.08 across: the needle's last point at y = -0.57111); the trace reaches it within 1e-3 D
+    y_end = min(float(lp.xy[:, 1].min()) for lp in ws.loops)
+    assert abs(y_end - (-0.57111)) < 1e-3 * 1.8

@@ -188,6 +188,16 @@ def _trace_one(ctx, follower, cr, k, loops):
                    for lp in loops)
 
     res = walk(lctx, follower, seed, steps, known=known if loops else None)
+    if not res.closed and res.reason.startswith("did not close") and steps < ctx.options.k_max and l < ctx.chord:
+        # the seed's run of crossings is a fragment of a larger loop (a tip thinner than the
+        # cells splits its run), and the walk left it along that loop: walk it again with the
+        # trace's chord and a budget for the whole classification's boundary
+        l = ctx.chord
+        least = max(cr.h, min(l, FRACTION * float(cr.width.min())))
+        steps = min(ctx.options.k_max, int(4 * len(cr.mid) * cr.h / least) + 50)
+        lctx = replace(ctx, chord=l)
+        seed = seed_point(lctx, cr.ins[k], cr.outs[k])
+        res = walk(lctx, follower, seed, steps, known=known if loops else None)
     if res.reason == "known":
         return None                                     # a loop already traced
     if len(res.points) < 3:
