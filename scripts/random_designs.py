@@ -15,6 +15,9 @@ of one of four families, named in its ``description`` and in the manifest:
   6-6 Gough-Stewart platforms, with joint cones or leg interference (scripts/spatial_designs.py),
   each with a slice and an orientation plane through its nominal pose (``planes`` in the
   manifest), which the campaign traces and judges by the reference of tests/spatial_reference.py;
+* ``wide-platform`` (issue 25, with ``--families``): a ``legs`` design whose platform is large
+  beside the legs' strokes, the orientation scale W = L / max |p_i| (casws.problems) drawn in
+  [0.1, 0.9]: the platform 0.6 to 2.5 times the base, the strokes scaled about the nominal pose;
 * ``singularity`` (issue 23, with ``--families``): a design of the ``legs``, ``joints`` or
   ``points`` family (in turn) with the singularity constraint ``kappa.min``: both aspects
   (|kappa| >= EPS) or one, the aspect of the nominal pose, EPS a random fraction of |kappa| there
@@ -64,7 +67,7 @@ from casws.model import model_from_dict
 
 FAMILIES = ("legs", "joints", "orientation", "points")
 #: Families a campaign can ask for besides the default ones (``--families``).
-EXTRA_FAMILIES = ("singularity", "spatial", "spatial-cones", "spatial-interference")
+EXTRA_FAMILIES = ("wide-platform", "singularity", "spatial", "spatial-cones", "spatial-interference")
 #: The families a singularity design is drawn from, in turn.
 SINGULAR_BASES = ("legs", "joints", "points")
 SCHEMA = "casws.designs/1"
@@ -168,7 +171,7 @@ def _geometry(rng, family):
     size = 10.0 ** rng.uniform(-2.0, 2.0)
     base_shape, bxy = _base_triangle(rng, size)
     base = {f"B{k + 1}": bxy[k] for k in range(3)}
-    psize = size * 10.0 ** rng.uniform(-1.3, 0.3)
+    psize = size * (rng.uniform(0.6, 2.5) if family == "wide-platform" else 10.0 ** rng.uniform(-1.3, 0.3))
     if family == "points":
         return size, base, base_shape, *_offset_platform(rng, psize)
     pshape, r1, r3, mu = _platform_triangle(rng, psize)
@@ -246,6 +249,16 @@ def _orientation(rng, phi0):
     return [_deg(lo + shift), _deg(hi + shift)], width
 
 
+def _narrow_strokes(rng, lengths, ranges, arm):
+    """The leg ranges scaled about the nominal lengths so that W = L / arm (L the mean stroke,
+    casws.problems.orientation_scale) is a random value in [0.1, 0.9] (family ``wide-platform``)."""
+    mean = float(np.mean([hi - lo for lo, hi in ranges]))
+    k = rng.uniform(0.1, 0.9) * arm / mean
+    if k >= 1.0:
+        return ranges
+    return [(n - k * (n - lo), n + k * (hi - n)) for n, (lo, hi) in zip(lengths, ranges)]
+
+
 def _num(v) -> float:
     return float(f"{float(v):.12g}")
 
@@ -270,7 +283,7 @@ def draw(seed: int, index: int, family: str, attempt: int = 0):
     if family.startswith("spatial"):
         import spatial_designs
         return spatial_designs.draw(seed, index, family, attempt)
-    if family not in FAMILIES:
+    if family not in FAMILIES + ("wide-platform",):
         raise ValueError(f"family: must be one of {', '.join(FAMILIES + EXTRA_FAMILIES)}, got {family!r}")
     rng = np.random.default_rng([seed, index, attempt])
     size, base, base_shape, plat, legs, yaml_platform, pdesc = _geometry(rng, family)
@@ -278,6 +291,8 @@ def draw(seed: int, index: int, family: str, attempt: int = 0):
             rng.uniform(-math.pi, math.pi))
     lengths = [float(np.hypot(*d)) for d in _leg_vectors(base, plat, legs, pose)]
     style, ranges = _leg_ranges(rng, lengths)
+    if family == "wide-platform":
+        ranges = _narrow_strokes(rng, lengths, ranges, max(np.hypot(*v) for v in plat.values()))
     data = {"name": f"rd{seed}-{index:03d}-{family}", "description": "",
             "base": {n: [_num(v[0]), _num(v[1])] for n, v in base.items()}, **yaml_platform,
             "legs": [{"name": f"l{k + 1}", "base": b, "platform": p, "min": _num(lo), "max": _num(hi)}
