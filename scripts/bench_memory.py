@@ -7,12 +7,14 @@ set sizes is printed, with the wall time and the exit status.  A run whose tree 
 ``--kill-above`` MB is stopped (its verdict is then "killed"), so that a leak cannot take the
 machine down.
 
-The two runs of issue 25 (limits 200 MB and 1 GB):
+The runs of issue 25 (limits 200 MB, 1 GB and 1 GB):
 
 * ``trace``: ``python -m casws.trace`` (haug_standard, chord, LFOPC) with its figure;
 * ``contain``: ``python -m casws.optimize models/merlet_M3_centroid.yaml --vary l1.min=-50%:+50%
   ... --vary l3.max=-50%:+50% --contain DISC.yaml --objective stroke``, the disc of centre
-  (14.2, -3.2) and radius 5.
+  (14.2, -3.2) and radius 5;
+* ``volume``: ``python -m casws.volume models/nategh_agheli_hexapod.yaml --z-range 0 1100`` (the
+  spatial volume of issue 24, its slices on local worker processes; limit 1 GB).
 
 Usage::
 
@@ -34,7 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = os.sysconf("SC_PAGE_SIZE")
 #: The limits of issue 25, MB.
-LIMITS = {"trace": 200, "contain": 1000}
+LIMITS = {"trace": 200, "contain": 1000, "volume": 1000}
 DISC = {"disc": {"center": [14.2, -3.2], "radius": 5}}
 
 
@@ -101,7 +103,9 @@ def commands(tmp: Path) -> dict:
     py = sys.executable
     return {"trace": [py, "-m", "casws.trace", "--quiet", "--out", str(tmp / "ws.json"), "--plot", str(tmp / "ws.png")],
             "contain": [py, "-m", "casws.optimize", str(ROOT / "models" / "merlet_M3_centroid.yaml"), *vary,
-                        "--contain", str(disc), "--objective", "stroke", "--out", str(tmp / "contain")]}
+                        "--contain", str(disc), "--objective", "stroke", "--out", str(tmp / "contain")],
+            "volume": [py, "-m", "casws.volume", str(ROOT / "models" / "nategh_agheli_hexapod.yaml"), "--z-range", "0",
+                       "1100", "--quiet", "--out", str(tmp / "volume")]}
 
 
 def main(argv=None) -> int:
