@@ -204,6 +204,11 @@ class Membership:
         self.periodic = hi_w - lo_w >= _TWO_PI - 1e-15
         self._cache = {}
 
+    def with_tol(self, tol: float) -> "Membership":
+        """The membership of the same class with the slack ``tol`` (see :data:`TOL`)."""
+        workspace, phi, phi_range, _ = self._spec
+        return Membership(self.model, workspace, phi, phi_range, tol)
+
     def without_kappa(self) -> "Membership":
         """The membership of the same class without the singularity constraint (self without one)."""
         if self.model.singularity is None:

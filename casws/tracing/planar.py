@@ -25,7 +25,7 @@ per point; never in a spatial plane), ``n_free`` (hidden coordinates the NLPs so
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -65,6 +65,13 @@ class Problems:
         return Problems(chord=chord_problem(model, fixed_w=fixed), ray=ray_problem(model, fixed_w=fixed),
                         nearest=nearest_problem(model, fixed_w=fixed),
                         bifurcation=bifurcation_family(model, fixed_w=fixed))
+
+
+#: The tracer's membership slack, at most this fraction of the workspace's diameter (a hundredth of
+#: the 1e-6 D to which points are held on the boundary), and at least :data:`MIN_TOL` (relative to
+#: the design's size: far above the rounding of its margins).
+SLACK_OF_D = 1e-8
+MIN_TOL = 1e-13
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +130,16 @@ class PlanarPlane:
     def markers(self) -> dict:
         """The base joints (the figure's markers), global frame."""
         return dict(self.source_model.base)
+
+    def tightened(self, diameter: float) -> "PlanarPlane":
+        """The plane with its membership's slack at most :data:`SLACK_OF_D` of the workspace's
+        ``diameter``: points placed by bisection on the membership then lie that close to the
+        boundary, also where the workspace is far smaller than the design's coordinates (the
+        slack's scale, :func:`casws.membership.tolerance_scale`), as the total class of a platform
+        large beside its strokes is."""
+        m = self.membership
+        tol = max(MIN_TOL, min(m.tol, SLACK_OF_D * diameter / m.tol_scale)) if diameter > 0 else m.tol
+        return self if tol >= m.tol else replace(self, membership=m.with_tol(tol))
 
     def empty_proof(self):
         """Why the class is empty for certain, or None (the checks before the box)."""

@@ -79,7 +79,11 @@ def _trace(ctx, t0):
         return _result(ctx, [], t0, empty=str(exc))
     cls = classify(ctx.membership, box, resolution=options.resolution, budget=options.budget)
     chord = default_chord(ctx, cls)
-    ctx = replace(ctx, classification=cls, chord=chord, widths=kappa_widths(cls, ctx.membership, chord / FRACTION))
+    # points are placed on the membership from here on: its slack within 1e-8 D (PlanarPlane.tightened)
+    tight = getattr(ctx.plane, "tightened", None)
+    plane = ctx.plane if tight is None else tight(float(cls.diameter))
+    ctx = replace(ctx, plane=plane, classification=cls, chord=chord,
+                  widths=kappa_widths(cls, plane.membership, chord / FRACTION))
     ctx.progress(f"classified: {len(cls.status)} cells, {cls.evaluations} membership tests, h = {cls.h:.4g}")
     if cls.empty:
         return _result(ctx, [], t0, empty="every cell of the legs' reach is certified outside")
