@@ -188,16 +188,8 @@ def _trace_one(ctx, follower, cr, k, loops):
                    for lp in loops)
 
     res = walk(lctx, follower, seed, steps, known=known if loops else None)
-    if not res.closed and res.reason.startswith("did not close") and steps < ctx.options.k_max and l < ctx.chord:
-        # the seed's run of crossings is a fragment of a larger loop (a tip thinner than the
-        # cells splits its run), and the walk left it along that loop: walk it again with the
-        # trace's chord and a budget for the whole classification's boundary
-        l = ctx.chord
-        least = max(cr.h, min(l, FRACTION * float(cr.width.min())))
-        steps = min(ctx.options.k_max, int(4 * len(cr.mid) * cr.h / least) + 50)
-        lctx = replace(ctx, chord=l)
-        seed = seed_point(lctx, cr.ins[k], cr.outs[k])
-        res = walk(lctx, follower, seed, steps, known=known if loops else None)
+    if not res.closed and res.reason.startswith("did not close") and steps < ctx.options.k_max:
+        res, l, lctx = _walk_longer(ctx, follower, cr, k, l, steps, known if loops else None) or (res, l, lctx)
     if res.reason == "known":
         return None                                     # a loop already traced
     if len(res.points) < 3:
@@ -216,6 +208,24 @@ def _trace_one(ctx, follower, cr, k, loops):
     loop.kind = "outer" if shoelace(loop.xy) > 0 else "void"
     return loop
 
+
+
+def _walk_longer(ctx, follower, cr, k, l, steps, known):
+    """A walk from crossing k that ran out of the budget of its run of crossings, again with the
+    budget of the whole classification's boundary: the run was a fragment of a larger loop (a
+    tail thinner than the cells splits its run), which the walk left it along.  First with the
+    trace's chord (when the run's was shorter), then with the run's.  ``(result, chord,
+    context)`` of the first walk that closes or meets a traced loop, or None."""
+    for lw in dict.fromkeys((ctx.chord, l) if l < ctx.chord else (l,)):
+        least = max(cr.h, min(lw, FRACTION * float(cr.width.min())))
+        budget = min(ctx.options.k_max, int(4 * len(cr.mid) * cr.h / least) + 50)
+        if lw == l and budget <= steps:
+            continue
+        wctx = replace(ctx, chord=lw)
+        res = walk(wctx, follower, seed_point(wctx, cr.ins[k], cr.outs[k]), budget, known=known)
+        if res.closed or res.reason == "known":
+            return res, lw, wctx
+    return None
 
 
 def _duplicate(loop, loops, h):
