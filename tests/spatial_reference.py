@@ -152,16 +152,68 @@ def scan_plane(model, kind, fixed, box, rows=300, samples=600, rounds=40):
     return area, np.column_stack([x, vs[r]])
 
 
-def on_boundary(model, kind, fixed, pts, radius) -> np.ndarray:
+def on_boundary(model, kind, fixed, pts, radius, dense=256, rounds=40) -> np.ndarray:
     """Per point, whether the reference sees both members and non-members within ``radius``
-    (the point and 16 points on the circle about it): the point is within ``radius`` of the
-    boundary."""
+    (the point and points on the circle about it): the point is within ``radius`` of the
+    boundary.
+
+    First the point and 16 points on the circle; where those agree, ``dense`` points on the
+    circle; where those agree too, the smallest margin along the circle is maximized (all
+    non-members; minimized when all members) by golden-section search over the angle about
+    each of its 4 best samples, to within ``rounds`` golden steps: a corner of the members
+    (or of the non-members) narrower than the circle's samples, where two boundary curves
+    meet at a small angle, has its wedge found there.  Those two searches only where the
+    point's smallest margin is no farther from 0 than the margin changes over the 16 points
+    (elsewhere the boundary is farther than about the radius).
+    """
     pts = np.asarray(pts, float).reshape(-1, 2)
     t = np.arange(16) * np.pi / 8
     ring = np.concatenate([np.zeros((1, 2)), radius * np.column_stack([np.cos(t), np.sin(t)])])
     P = (pts[:, None, :] + ring[None, :, :]).reshape(-1, 2)
-    m = members(model, kind, fixed, P[:, 0], P[:, 1]).reshape(len(pts), len(ring))
-    return m.any(axis=1) & ~m.all(axis=1)
+    m, low = reference(model, plane_pose(kind, fixed, P[:, 0], P[:, 1]))
+    m, low = m.reshape(len(pts), len(ring)), low.reshape(len(pts), len(ring))
+    out = m.any(axis=1) & ~m.all(axis=1)
+    # the search only where the boundary may pass within about the radius: the point's
+    # smallest margin no farther from 0 than the margin changes over the circle
+    near = np.abs(low[:, 0]) <= np.max(np.abs(low[:, 1:] - low[:, :1]), axis=1)
+    for k in np.nonzero(~out & near)[0]:
+        out[k] = _circle_sees_other(model, kind, fixed, pts[k], radius, bool(m[k, 0]), dense, rounds)
+    return out
+
+
+def _circle_sees_other(model, kind, fixed, u, radius, inside, dense, rounds) -> bool:
+    """Whether some point on the circle of ``radius`` about u has the other membership than
+    ``inside`` (:func:`on_boundary`): ``dense`` samples, then golden sections of the signed
+    smallest margin about the 4 best."""
+    def score(theta):                             # > 0 (or >= 0 for members) where the other side is
+        th = np.atleast_1d(theta)
+        mem, low = reference(model, plane_pose(kind, fixed, u[0] + radius * np.cos(th), u[1] + radius * np.sin(th)))
+        return mem, (-low if inside else low)
+    h = 2 * np.pi / dense
+    th = np.arange(dense) * h
+    mem, f = score(th)
+    if np.any(mem != inside):
+        return True
+    g = (math.sqrt(5) - 1) / 2
+    for c in th[np.argsort(-f)[:4]]:
+        lo, hi = c - h, c + h
+        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        (m1,), (f1,) = score(x1)
+        (m2,), (f2,) = score(x2)
+        for _ in range(rounds):
+            if m1 != inside or m2 != inside:
+                return True
+            if f1 > f2:
+                hi, x2, f2, m2 = x2, x1, f1, m1
+                x1 = hi - g * (hi - lo)
+                (m1,), (f1,) = score(x1)
+            else:
+                lo, x1, f1, m1 = x1, x2, f2, m2
+                x2 = lo + g * (hi - lo)
+                (m2,), (f2,) = score(x2)
+        if m1 != inside or m2 != inside:
+            return True
+    return False
 
 
 def _dist_to_loops(loops, pts):

@@ -1,0 +1,64 @@
+"""The spatial judge itself (tests/spatial_reference.py, scripts/spatial_designs.py) on the
+orientation planes of the unseen seed 16180 where it, not the trace, was wrong: a corner of
+the members narrower than the boundary test's circle of 16 points, small components a few
+scan lines high, and horns that marching squares cuts into pieces.  The designs are copies of
+``scripts/random_designs.py --seed 16180`` (tests/designs/spatial/); each plane is the
+design's orientation workspace at its nominal position and yaw."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))
+
+import spatial_designs as sd  # noqa: E402
+import spatial_reference as ref  # noqa: E402
+
+from casws.model import load_model  # noqa: E402
+
+DESIGNS = REPO / "tests" / "designs" / "spatial"
+PLANES = {
+    "rd16180-005-spatial-interference": {"position": [45.824634989472486, 11.164636965502067, 710.2587563149247],
+                                         "yaw": -0.033723551925326764},
+    "rd16180-006-spatial": {"position": [15.929267102836642, 3.935828337775582, 223.561988970259],
+                            "yaw": 0.02658340834363362},
+    "rd16180-008-spatial-interference": {"position": [-89.3288061134153, -115.76338192591037, 3334.866096638777],
+                                         "yaw": 0.046189278810813084},
+    "rd16180-020-spatial-interference": {"position": [-13.675859716794152, 3.133210189723766, 480.5702112145329],
+                                         "yaw": 0.03726526009711873},
+}
+
+
+def _plane(name):
+    model = load_model(DESIGNS / f"{name}.yaml")
+    return model, sd.plane_of(model, PLANES[name])
+
+
+def test_boundary_test_finds_a_narrow_corner():
+    """rd16180-008: a traced corner where clear2_3 and clear2_4 meet at about 15 degrees.  Both
+    reference margins are 0 there to rounding (|m| < 1e-15); every point of the circle of
+    16 about it at 1e-6 D is outside, yet a member lies on that circle (found by the dense
+    circle: at 1e-6 D the wedge holds members), so on_boundary holds; a point 1e-3 D off
+    along the wedge's bisector outward still fails."""
+    model, p = _plane("rd16180-008-spatial-interference")
+    D = 5.4305                                          # the grid's diameter of the plane's boundary
+    u = np.array([-1.6081746031401, 0.8815248643497116])
+    ms = ref.reference_margins(model, ref.plane_pose(p.kind, p.fixed_values, [u[0]], [u[1]]))
+    names = model.constraint_names
+    L = model.length_scale
+    for n in ("clear2_3", "clear2_4"):
+        assert abs(float(ms[names.index(n)][0]) / L) < 1e-15
+    t = np.arange(16) * np.pi / 8
+    ring = u + 1e-6 * D * np.column_stack([np.cos(t), np.sin(t)])
+    assert not ref.members(model, p.kind, p.fixed_values, ring[:, 0], ring[:, 1]).any()
+    th = np.linspace(0, 2 * np.pi, 4096, endpoint=False)
+    circle = u + 1e-6 * D * np.column_stack([np.cos(th), np.sin(th)])
+    inside = ref.members(model, p.kind, p.fixed_values, circle[:, 0], circle[:, 1])
+    assert 0 < inside.mean() < 30 / 360                 # a wedge of members, narrower than 30 degrees
+    assert ref.on_boundary(model, p.kind, p.fixed_values, u[None], 1e-6 * D)[0]
+    away = u - 1e-3 * D * (circle[inside].mean(axis=0) - u) / np.linalg.norm(circle[inside].mean(axis=0) - u)
+    assert not ref.on_boundary(model, p.kind, p.fixed_values, away[None], 1e-6 * D)[0]
