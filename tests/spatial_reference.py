@@ -129,14 +129,48 @@ def members(model, kind, fixed, U, V) -> np.ndarray:
     return reference(model, plane_pose(kind, fixed, U, V))[0]
 
 
-def scan_plane(model, kind, fixed, box, rows=300, samples=600, rounds=40):
-    """The scan-line grid of the module docstring: ``(area, boundary points (k, 2))``."""
+def scan_plane(model, kind, fixed, box, rows=300, samples=600, rounds=40, refine=16, tol=2e-5):
+    """The scan-line grid of the module docstring: ``(area, boundary points (k, 2))``.
+
+    A band is scanned again by ``refine`` rows of equal sub-bands in its place where the
+    midpoint rule may err much: where its row's inside runs and a neighbouring row's do not
+    pair off one to one by overlap (a component or a horn begins, ends, splits or merges
+    between them, where the inside length is no smooth function of v), or where the
+    midpoint rule's own error estimate, the band's height times the second difference of
+    the rows' inside lengths over 24, exceeds ``tol`` times the area (a horn along the rows,
+    a corner).  So small components and thin pieces a few rows high are measured as exactly
+    as large ones.
+    """
     u0, u1, v0, v1 = box
     hv = (v1 - v0) / rows
     vs = v0 + hv * (np.arange(rows) + 0.5)
     us = np.linspace(u0, u1, samples)
+    m, length, pts = _scan_lines(model, kind, fixed, us, vs, rounds)
+    redo = np.zeros(rows, bool)
+    if refine > 1:
+        runs = [_runs(row) for row in m]
+        for i in range(rows - 1):
+            if not _matched(runs[i], runs[i + 1]):
+                redo[i] = redo[i + 1] = True
+        redo[0] |= bool(runs[0])
+        redo[-1] |= bool(runs[-1])
+        padded = np.concatenate([[0.0], length, [0.0]])
+        second = np.abs(padded[:-2] - 2 * padded[1:-1] + padded[2:])
+        redo |= hv * second / 24 > tol * max(float(np.sum(length) * hv), 1e-300)
+    area = float(np.sum(length[~redo]) * hv)
+    if redo.any():
+        sub = v0 + hv * (np.nonzero(redo)[0][:, None] + (np.arange(refine) + 0.5)[None, :] / refine).ravel()
+        _, sub_length, sub_pts = _scan_lines(model, kind, fixed, us, sub, rounds)
+        area += float(np.sum(sub_length) * hv / refine)
+        pts = np.concatenate([pts, sub_pts])
+    return area, pts
+
+
+def _scan_lines(model, kind, fixed, us, vs, rounds):
+    """Membership on the lines v = vs at the samples us, every change bisected: ``(m, inside
+    length per line, crossings (k, 2))``."""
     U, V = np.meshgrid(us, vs)
-    m = members(model, kind, fixed, U, V).reshape(rows, samples)
+    m = members(model, kind, fixed, U, V).reshape(len(vs), len(us))
     assert not (m[:, 0].any() or m[:, -1].any()), "the box must hold the plane's members"
     r, c = np.nonzero(m[:, 1:] != m[:, :-1])
     lo, hi = us[c], us[c + 1]
@@ -148,8 +182,26 @@ def scan_plane(model, kind, fixed, box, rows=300, samples=600, rounds=40):
         lo, hi = np.where(go_hi, mid, lo), np.where(go_hi, hi, mid)
     x = 0.5 * (lo + hi)
     sign = np.where(inside_lo, 1.0, -1.0)         # a member before the crossing: the row leaves here
-    area = float(np.sum(sign * x) * hv)
-    return area, np.column_stack([x, vs[r]])
+    length = np.bincount(r, weights=sign * x, minlength=len(vs))
+    return m, length, np.column_stack([x, vs[r]])
+
+
+def _runs(row) -> list:
+    """The runs of True samples of a row: ``[(first, last), ...]`` (sample indices)."""
+    d = np.diff(np.concatenate([[0], row.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1))
+
+
+def _matched(a, b) -> bool:
+    """Whether the runs of two rows pair off one to one, each overlapping (within a sample)
+    exactly one run of the other row."""
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b):                        # sorted runs: a one to one overlap pairs them in order
+        if x[0] > y[1] + 1 or y[0] > x[1] + 1:
+            return False
+    over = lambda r, rs: sum(1 for q in rs if r[0] <= q[1] + 1 and q[0] <= r[1] + 1)  # noqa: E731
+    return all(over(r, b) == 1 for r in a) and all(over(r, a) == 1 for r in b)
 
 
 def on_boundary(model, kind, fixed, pts, radius, dense=256, rounds=40) -> np.ndarray:

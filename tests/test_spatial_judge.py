@@ -62,3 +62,16 @@ def test_boundary_test_finds_a_narrow_corner():
     assert ref.on_boundary(model, p.kind, p.fixed_values, u[None], 1e-6 * D)[0]
     away = u - 1e-3 * D * (circle[inside].mean(axis=0) - u) / np.linalg.norm(circle[inside].mean(axis=0) - u)
     assert not ref.on_boundary(model, p.kind, p.fixed_values, away[None], 1e-6 * D)[0]
+
+
+def test_scan_area_of_small_components():
+    """rd16180-020: six components, four of them a few of the 100 scan lines high.  The
+    unrefined midpoint rule errs by over 1%; with the refined bands the area is within 0.1%
+    of 1.3008 (800 unrefined lines: 1.30073; 200 refined: 1.30089)."""
+    model, p = _plane("rd16180-020-spatial-interference")
+    box = p.bbox(0.05)
+    plain, _ = ref.scan_plane(model, p.kind, p.fixed_values, box, 100, 200, refine=1)
+    area, pts = ref.scan_plane(model, p.kind, p.fixed_values, box, 100, 200)
+    assert abs(plain - 1.3008) / 1.3008 > 1e-2
+    assert abs(area - 1.3008) / 1.3008 < 1e-3
+    assert ref.on_boundary(model, p.kind, p.fixed_values, pts[::25], 1e-9).all()
