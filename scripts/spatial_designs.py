@@ -145,7 +145,9 @@ def judge_plane(model, ws, plane, n=200) -> dict:
     The checks: complete; the area within 0.5% of the scan-line grid's (``n`` rows of ``2 n``
     samples, crossings bisected); every traced point within 1e-6 D of the boundary; every grid
     boundary point within 1% D of the traced loops; the numbers of components and voids those of
-    marching squares on the reference membership (``n`` x ``n`` nodes, crossings bisected).
+    marching squares on the reference membership (``n`` x ``n`` nodes, crossings bisected), less
+    the loops that a finer grid joins (:func:`_joined_counts`), plus the pieces it finds about
+    traced loops the coarse grid missed (:func:`_zoomed`).
     """
     from casws.marching import boundary_loops
     p = plane_of(model, plane)
@@ -159,8 +161,7 @@ def judge_plane(model, ws, plane, n=200) -> dict:
     def member(A, B):
         return ref.members(model, p.kind, p.fixed_values, np.ravel(A), np.ravel(B)).reshape(np.shape(A))
     loops, _ = boundary_loops(box, xs, ys, member(X, Y), member, True, 30)
-    gc = sum(1 for lp in loops if lp["kind"] == "outer")
-    gv = sum(1 for lp in loops if lp["kind"] == "void")
+    gc, gv = _joined_counts(loops, member, (xs[1] - xs[0], ys[1] - ys[0]))
     found = _zoomed(ws, loops, member, (xs[1] - xs[0], ys[1] - ys[0]))
     gc, gv = gc + found["outer"], gv + found["void"]
     failed = []
@@ -177,6 +178,91 @@ def judge_plane(model, ws, plane, n=200) -> dict:
            "components": ws.n_components, "voids": ws.n_voids, "grid_components": gc, "grid_voids": gv,
            "diameter": j["diameter"], "failed": failed}
     return cmp
+
+
+def _joined_counts(loops, member, cell, reach=10, fine=16, most=200) -> tuple:
+    """(components, voids) of the coarse grid's loops, counting as one the loops that a
+    finer grid joins.
+
+    Marching squares cuts a horn or a corner narrower than a cell into pieces: runs of nodes
+    whose cells no boundary passes between.  For every two regions of a kind whose loops
+    come within ``reach`` cells of each other (components: the members inside an outer loop;
+    voids: the non-members inside a void loop, and the non-members outside every outer
+    loop), a grid of the exact membership with ``fine`` nodes a cell (at most ``most`` a
+    side) on the box about their two nearest boundary points, grown by two cells, is
+    searched (4-neighbour flood fill of the members, or the non-members) for one connected
+    set that holds a node of each region: then they are one component (one void; a void
+    joined to the outside is no void).  So pieces joined by a neck wider than about a
+    ``fine``-th of a cell count as one.
+    """
+    from matplotlib.path import Path as _Path
+    outer = [np.asarray(g["points"], float).reshape(-1, 2) for g in loops if g["kind"] == "outer"]
+    voids = [np.asarray(g["points"], float).reshape(-1, 2) for g in loops if g["kind"] == "void"]
+    po, pv = [_Path(p) for p in outer], [_Path(p) for p in voids]
+    reach = reach * math.hypot(*cell)
+
+    def inside(paths, pts):
+        return np.array([p.contains_points(pts) for p in paths]).reshape(len(paths), len(pts))
+
+    def regions(kind, pts):
+        """Per region of the kind, its nodes among pts (rows: regions)."""
+        if kind == "outer":
+            return inside(po, pts) & ~inside(pv, pts).any(axis=0)[None, :] if po else np.zeros((0, len(pts)), bool)
+        ext = ~inside(po, pts).any(axis=0) if po else np.ones(len(pts), bool)
+        return np.vstack([inside(pv, pts), ext[None, :]]) if pv else ext[None, :]
+
+    counts = []
+    for kind, polys in (("outer", outer), ("void", voids)):
+        n = len(polys) + (1 if kind == "void" else 0)          # the voids' last region: the outside
+        bounds = polys + ([np.concatenate(outer)] if kind == "void" and outer else [])
+        parent = list(range(n))
+
+        def find(a):
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+        for a in range(len(bounds)):
+            for b in range(a + 1, len(bounds)):
+                d = np.linalg.norm(bounds[a][:, None, :] - bounds[b][None, :, :], axis=2)
+                if d.min() > reach or find(a) == find(b):
+                    continue
+                i, j = np.unravel_index(np.argmin(d), d.shape)
+                lo = np.minimum(bounds[a][i], bounds[b][j]) - 2 * np.asarray(cell)
+                hi = np.maximum(bounds[a][i], bounds[b][j]) + 2 * np.asarray(cell)
+                nx, ny = (min(most, int(math.ceil(fine * (h - l) / c)) + 1) for h, l, c in zip(hi, lo, cell))
+                xs, ys = np.linspace(lo[0], hi[0], nx), np.linspace(lo[1], hi[1], ny)
+                X, Y = np.meshgrid(xs, ys)
+                want = member(X, Y) if kind == "outer" else ~member(X, Y)
+                reg = regions(kind, np.column_stack([X.ravel(), Y.ravel()]))
+                lab = _flood(want)
+                ka, kb = set(lab.ravel()[reg[a] & want.ravel()]), set(lab.ravel()[reg[b] & want.ravel()])
+                if ka & kb:
+                    parent[find(a)] = find(b)
+        roots = {find(a) for a in range(len(polys))}
+        if kind == "void" and outer:
+            roots.discard(find(n - 1))
+        counts.append(len(roots))
+    return tuple(counts)
+
+
+def _flood(mask) -> np.ndarray:
+    """Labels (from 1; 0 outside ``mask``) of the 4-connected sets of True nodes."""
+    lab = np.zeros(mask.shape, int)
+    k = 0
+    for start in zip(*np.nonzero(mask)):
+        if lab[start]:
+            continue
+        k += 1
+        lab[start] = k
+        stack = [start]
+        while stack:
+            r, c = stack.pop()
+            for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                if 0 <= rr < mask.shape[0] and 0 <= cc < mask.shape[1] and mask[rr, cc] and not lab[rr, cc]:
+                    lab[rr, cc] = k
+                    stack.append((rr, cc))
+    return lab
 
 
 def _zoomed(ws, loops, member, cell) -> dict:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
@@ -18,6 +19,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 import spatial_designs as sd  # noqa: E402
 import spatial_reference as ref  # noqa: E402
 
+from casws.marching import boundary_loops  # noqa: E402
 from casws.model import load_model  # noqa: E402
 
 DESIGNS = REPO / "tests" / "designs" / "spatial"
@@ -75,3 +77,25 @@ def test_scan_area_of_small_components():
     assert abs(plain - 1.3008) / 1.3008 > 1e-2
     assert abs(area - 1.3008) / 1.3008 < 1e-3
     assert ref.on_boundary(model, p.kind, p.fixed_values, pts[::25], 1e-9).all()
+
+
+@pytest.mark.parametrize("name, rows, raw, joined", [
+    ("rd16180-006-spatial", 150, 4, 3),               # a corner's tip cut off as a speck
+    ("rd16180-005-spatial-interference", 100, 4, 2),  # a horn cut into three, necks of about 5e-3
+])
+def test_marching_pieces_joined(name, rows, raw, joined):
+    """The judge's marching squares (``rows`` nodes a side on the plane's box) cut a thin horn
+    or corner into ``raw`` loops; a finer grid of the exact membership joins the pieces into
+    ``joined`` components (the traced count, checked on grids of 400 and 600 nodes a side
+    zoomed on the horn), and keeps apart those the plane keeps apart (rd16180-005's
+    component near (0.25, -1.74), 1.2 away from the rest)."""
+    model, p = _plane(name)
+    box = p.bbox(0.05)
+    xs, ys = np.linspace(box[0], box[1], rows), np.linspace(box[2], box[3], rows)
+    X, Y = np.meshgrid(xs, ys)
+
+    def member(A, B):
+        return ref.members(model, p.kind, p.fixed_values, np.ravel(A), np.ravel(B)).reshape(np.shape(A))
+    loops, _ = boundary_loops(box, xs, ys, member(X, Y), member, True, 30)
+    assert sum(1 for g in loops if g["kind"] == "outer") == raw
+    assert sd._joined_counts(loops, member, (xs[1] - xs[0], ys[1] - ys[0])) == (joined, 0)
