@@ -99,3 +99,27 @@ def test_marching_pieces_joined(name, rows, raw, joined):
     loops, _ = boundary_loops(box, xs, ys, member(X, Y), member, True, 30)
     assert sum(1 for g in loops if g["kind"] == "outer") == raw
     assert sd._joined_counts(loops, member, (xs[1] - xs[0], ys[1] - ys[0])) == (joined, 0)
+
+
+def test_orientation_window_holds_no_copy():
+    """rd14142-011 (seed 14142): the pitch window is a whole period, [-2.258, 4.025], with
+    members 0.17 above its lower edge; the classification's box, a cell and a half beyond the
+    members, reached their copies 2 pi up, and the trace followed one it could not close
+    (incomplete).  The plane's membership is the window's: the copy's point (-0.393, 4.199),
+    a member of the torus by the reference, is none of the plane, its image 2 pi down is; no
+    classified member cell lies beyond the window."""
+    from casws.tracing.classify import classify
+    model = load_model(DESIGNS / "rd14142-011-spatial-interference.yaml")
+    p = sd.plane_of(model, {"position": [-40.56852721075277, 2.251925670099754, 462.813506167089],
+                            "yaw": -0.09974605198974472})
+    r0, r1, p0, p1 = p.membership.outer_box()
+    assert p1 - p0 == pytest.approx(2 * np.pi) and p0 < -2.25 and p1 > 4.0
+    u = np.array([0.0, -1.95 + 2 * np.pi])
+    assert ref.members(model, p.kind, p.fixed_values, [u[0]], [u[1]])[0] and u[1] > p1
+    assert not p.member(u[0], u[1]) and p.member(u[0], u[1] - 2 * np.pi)
+    assert not p.member(u[0], u[1], slack=0.1) and p.member(u[0], p1 + 0.05, slack=0.1) == p.member(u[0], p1 - 0.05)
+    cls = classify(p.membership, p.bbox(), resolution=1.25e-3)
+    h = cls.s0 / 2.0 ** cls.level
+    cy = cls.y0 + (cls.iy + 0.5) * h
+    assert cls.extent[3] > p1                          # the classification's box reaches past the window
+    assert np.all(cy[cls.member] <= p1) and np.all(cy[cls.member] >= p0)

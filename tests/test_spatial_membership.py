@@ -50,6 +50,17 @@ def membership(case):
     return model, (SliceMembership(model, a, b) if kind == "slice" else OrientationMembership(model, a, b))
 
 
+def plane_reference(model, mem, X, Y):
+    """The reference's (member, smallest margin) of the plane's points: in an orientation
+    plane, on the plane's window of the torus (beyond it lie the set's copies 2 pi away, which
+    are no members of the plane)."""
+    ok, low = reference(model, plane_poses(mem, X, Y))
+    if isinstance(mem, OrientationMembership):
+        r0, r1, p0, p1 = mem.outer_box()
+        ok = ok & (X >= r0) & (X <= r1) & (Y >= p0) & (Y <= p1)
+    return ok, low
+
+
 def grow(box, k):
     cx, cy, wx, wy = (box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[1] - box[0]) / 2, (box[3] - box[2]) / 2
     return (cx - k * wx, cx + k * wx, cy - k * wy, cy + k * wy)
@@ -59,11 +70,13 @@ def grow(box, k):
 @pytest.mark.parametrize("case", list(CASES))
 def test_membership_agrees_with_the_reference_on_random_points(case):
     """4000 uniform points in 1.2 x the default box: the same verdict as the reference wherever
-    the reference's smallest margin is farther than NEAR from 0; the margins agree to 1e-9 L."""
+    the reference's smallest margin is farther than NEAR from 0 (in an orientation plane, the
+    reference on the plane's window of the torus: beyond it lie the set's copies 2 pi away,
+    which are no members of the plane); the margins agree to 1e-9 L."""
     model, mem = membership(case)
     box = grow(mem.default_bbox(), 1.2)
     X, Y = RNG.uniform(box[0], box[1], 4000), RNG.uniform(box[2], box[3], 4000)
-    ok, low = reference(model, plane_poses(mem, X, Y))
+    ok, low = plane_reference(model, mem, X, Y)
     got = mem.member(X, Y)
     clear = np.abs(low) > NEAR
     assert clear.mean() > 0.99
@@ -195,7 +208,7 @@ def test_slack_certificates(case):
         idx = np.flatnonzero(sel)
         PX = X[idx, None] + r[idx, None] * rad * np.cos(ang)
         PY = Y[idx, None] + r[idx, None] * rad * np.sin(ang)
-        ok, _ = reference(model, plane_poses(mem, PX, PY))
+        ok, _ = plane_reference(model, mem, PX.ravel(), PY.ravel())
         ok = ok.reshape(PX.shape)
         assert (ok == want).all(), f"{case}: {np.sum((ok != want).any(axis=1))} certificates broken"
     assert np.sum(widened != plain) + np.sum(narrowed != plain) >= 20

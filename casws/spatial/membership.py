@@ -306,6 +306,21 @@ class OrientationMembership(_PlaneMembership):
         full = lambda v: np.full(np.shape(X), v)                           # noqa: E731
         return (*(full(c) for c in self.position), np.asarray(X, float), np.asarray(Y, float), full(self.yaw))
 
+    def member(self, X, Y, slack=0.0) -> np.ndarray:
+        """As :meth:`_PlaneMembership.member`, in the window once it is known: a point beyond
+        the window's edges (grown by a slack > 0, shrunk by a slack < 0) is no member, so
+        that the copies of the set 2 pi away, which a box about the window's members may
+        reach when the window is a whole period, are never classified, seeded or traced (the
+        window's edges hold no member, so no member of the window is lost).  While the window
+        is being found (:meth:`window`), the torus."""
+        out = super().member(X, Y, slack)
+        if self._window is None:
+            return out
+        r0, r1, p0, p1 = self._window
+        X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
+        s = float(slack)
+        return out & (X >= r0 - s) & (X <= r1 + s) & (Y >= p0 - s) & (Y <= p1 + s)
+
     def joint_reach(self, r):
         return float(r) * self.pn
 
