@@ -3,9 +3,9 @@ models/nategh_agheli_hexapod.yaml --z-range 0 1100 --out DIR --export DIR/hexapo
 whole process (wall and CPU time), its volume against the exact reference, and the STL read
 back by trimesh (closed, and the volume it encloses).
 
-The reference, 911,517,827 mm^3 (estimated error 4e4), is ``python
+The reference, 911,465,234 mm^3 (estimated error 4.4e3), is ``python
 scripts/spatial_volume_reference.py``: 216 exact slices of the independent scan-line grid of
-tests/spatial_reference.py (400 rows of 800 samples), Gauss-Legendre in z (216 s).
+tests/spatial_reference.py (400 rows of 800 samples), Gauss-Legendre in z (114 s; its scan refined where the midpoint rule errs, 6634a8a: 5.8e-5 below the first value).
 
     python scripts/bench_volume.py [--out DIR] [--workers N] [--no-export]
 """
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = 911517827.48
+REFERENCE = 911465233.91
 
 
 def main(argv=None) -> int:
