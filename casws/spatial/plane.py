@@ -137,6 +137,12 @@ class Plane:
         """A box that contains every member (:meth:`SliceMembership.default_bbox`)."""
         return self.membership.default_bbox(margin)
 
+    def tightened(self, diameter: float) -> "Plane":
+        """The plane as it is: the spatial membership keeps the slack of :data:`casws.membership.TOL`
+        (the planar plane scales it with the workspace's diameter, :meth:`casws.tracing.planar.
+        PlanarPlane.tightened`; a spatial slice's workspace is of the design's size)."""
+        return self
+
     def empty_proof(self):
         """Why the plane is empty for certain (a fixed orientation outside its limits, legs that
         cannot reach, no certified cell), or None."""

@@ -17,7 +17,8 @@ The protocol (what :mod:`casws.tracing` reads of ``ctx.plane``)
 length, accuracies), ``has_w`` (a hidden coordinate, phi, that the NLPs solve for or take
 per point; never in a spatial plane), ``n_free`` (hidden coordinates the NLPs solve for:
 1 for the planar maximal and inclusive classes, else 0), ``constraint_names``,
-``bbox()``, ``empty_proof()``, ``active_of(rows)``, ``active_at(u, w, tol)``,
+``bbox()``, ``empty_proof()``, ``tightened(diameter)`` (the plane whose membership's slack
+suits a workspace of that diameter), ``active_of(rows)``, ``active_at(u, w, tol)``,
 ``label(active)``, ``bifurcation_weights(active, collinear, envelope, names)``,
 ``point_records(xy, ws)`` and the result's metadata ``workspace``, ``orientation_record``,
 ``slice_record``, ``coords``, ``units``, ``markers``.

@@ -80,8 +80,7 @@ def _trace(ctx, t0):
     cls = classify(ctx.membership, box, resolution=options.resolution, budget=options.budget)
     chord = default_chord(ctx, cls)
     # points are placed on the membership from here on: its slack within 1e-8 D (PlanarPlane.tightened)
-    tight = getattr(ctx.plane, "tightened", None)
-    plane = ctx.plane if tight is None else tight(float(cls.diameter))
+    plane = ctx.plane.tightened(float(cls.diameter))
     ctx = replace(ctx, plane=plane, classification=cls, chord=chord,
                   widths=kappa_widths(cls, plane.membership, chord / FRACTION))
     ctx.progress(f"classified: {len(cls.status)} cells, {cls.evaluations} membership tests, h = {cls.h:.4g}")
